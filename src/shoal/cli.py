@@ -1,0 +1,183 @@
+"""The ``shoal`` command. The only module that talks to the user or exits with a code."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+import time
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from shoal.errors import OutputError, ShoalError
+
+app = typer.Typer(
+    help=(
+        "Shoal: simulate and control formations of autonomous underwater vehicles.\n\n"
+        "Start with `shoal run paper --out runs/paper`, which reproduces Subudhi & Sahu (ACODS-2012): "
+        "three AUVs on concentric circles under the adaptive formation law."
+    ),
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+err_console = Console(stderr=True)
+console = Console()
+
+
+def _fail(message: str, code: int = 1):
+    err_console.print(f"[bold red]error:[/] {message}", highlight=False, soft_wrap=True)
+    raise typer.Exit(code)
+
+
+def _check_out_dir(out: Path) -> Path:
+    """Create ``out`` if needed and prove it writable before any simulation runs."""
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"--out {out}: exists and is not a folder; choose a folder path")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".shoal-probe-", dir=out)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise OutputError(f"--out {out}: cannot write there ({exc.strerror or exc}); choose a writable folder") from None
+    return out
+
+
+def _publish(staging: Path, out: Path, names: list[str]) -> None:
+    """Move finished outputs from ``staging`` into ``out``, replacing older ones entry by entry."""
+    for name in names:
+        src, dst = staging / name, out / name
+        if src.is_dir():
+            old = None
+            if dst.exists():
+                old = out / f".{name}.old-{os.getpid()}"
+                os.replace(dst, old)
+            os.replace(src, dst)
+            if old is not None:
+                shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(src, dst)
+
+
+def _summary(metrics: dict, out: Path) -> Table:
+    table = Table(title=f"{metrics['scenario']}: results in {out}", show_lines=False)
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    for name, v in metrics["vehicles"].items():
+        table.add_row(f"{name} final position error", f"{v['final_position_error_m']:.4g} m")
+    for pair, v in metrics["neighbour_pairs"].items():
+        table.add_row(f"{pair} final distance (desired {v['desired_distance_m']:.4g} m)", f"{v['final_distance_m']:.6g} m")
+    if "distance_difference" in metrics:
+        table.add_row("d12 - d23, final", f"{metrics['distance_difference']['final_m']:.3g} m")
+    ts = metrics["settling_time_s"]
+    table.add_row(
+        f"settling time (all errors within {metrics['settling_tolerance_m']} m)", "never" if ts is None else f"{ts:.4g} s"
+    )
+    table.add_row("control effort, all vehicles", f"{metrics['control_effort_total_N2s']:.4g} N^2 s")
+    table.add_row("solver / steps", f"{metrics['solver']} / {metrics['steps']}")
+    table.add_row("wall time (compile + run)", f"{metrics['compile_time_s']:.2f} s + {metrics['wall_time_s']:.2f} s")
+    return table
+
+
+@app.command()
+def run(
+    scenario: Annotated[str, typer.Argument(help="A built-in scenario name (see `shoal scenarios`) or a .toml file.")],
+    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Output folder (default: runs/<scenario name>).")] = None,
+    duration: Annotated[Optional[float], typer.Option(help="Override simulation.duration (s).")] = None,
+    dt: Annotated[Optional[float], typer.Option(help="Override simulation.dt (s).")] = None,
+    figures: Annotated[bool, typer.Option(help="Draw the paper's Figs 5-13 into OUT/figures.")] = True,
+    progress: Annotated[bool, typer.Option(help="Show a progress bar while simulating.")] = True,
+):
+    """Simulate a scenario; write result.nc, metrics.json, scenario.toml and figures/ to OUT."""
+    from shoal import metrics as metrics_mod
+    from shoal.scenario import load, to_toml, with_overrides
+
+    try:
+        sc = load(scenario)
+        if duration is not None or dt is not None:
+            sc = with_overrides(sc, duration=duration, dt=dt)
+        out_dir = _check_out_dir(out if out is not None else Path("runs") / sc.name)
+        ds = _simulate(sc, progress)
+        metrics = metrics_mod.compute(ds)
+        _write_outputs(sc, ds, metrics, out_dir, figures, to_toml(sc))
+    except ShoalError as exc:
+        _fail(str(exc))
+    console.print(_summary(metrics, out_dir))
+
+
+def _simulate(sc, show_progress: bool):
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from shoal.runner import run as run_scenario
+
+    if not show_progress:
+        return run_scenario(sc)
+    columns = (TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.percentage:>5.1f}%"), TimeElapsedColumn())
+    with Progress(*columns, console=err_console, transient=False) as bar:
+        task = bar.add_task(f"compiling and simulating {sc.name} ({sc.simulation.solver})", total=1.0)
+        started = time.perf_counter()
+
+        def update(fraction):
+            bar.update(task, completed=float(fraction), description=f"simulating {sc.name} ({sc.simulation.solver})")
+
+        ds = run_scenario(sc, progress=update)
+        bar.update(task, completed=1.0, description=f"simulated {sc.name} in {time.perf_counter() - started:.1f} s")
+    return ds
+
+
+def _write_outputs(sc, ds, metrics, out_dir: Path, figures: bool, scenario_toml: str) -> None:
+    from shoal.sim import result as result_mod
+
+    staging = Path(tempfile.mkdtemp(prefix=".shoal-staging-", dir=out_dir))
+    try:
+        result_mod.save(ds, staging / "result.nc")
+        (staging / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
+        (staging / "scenario.toml").write_text(scenario_toml, encoding="utf-8")
+        names = ["result.nc", "metrics.json", "scenario.toml"]
+        if figures:
+            from shoal.plots.paper import write_paper_figures
+
+            (staging / "figures").mkdir()
+            write_paper_figures(ds, staging / "figures")
+            names.append("figures")
+        _publish(staging, out_dir, names)
+    except OSError as exc:
+        raise OutputError(f"cannot write the outputs to {out_dir}: {exc.strerror or exc}") from None
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+
+
+@app.command()
+def scenarios():
+    """List the built-in scenarios, one line each."""
+    from shoal.scenario import builtin_names, load
+
+    for name in builtin_names():
+        console.print(f"[bold]{name}[/]: {load(name).description}", highlight=False)
+
+
+@app.command()
+def validate(scenario: Annotated[str, typer.Argument(help="A scenario file (.toml) or built-in name.")]):
+    """Check a scenario without running it."""
+    from shoal.scenario import build, load
+
+    try:
+        sc = load(scenario)
+        build(sc)
+    except ShoalError as exc:
+        _fail(str(exc))
+    console.print(f"{scenario}: valid ({len(sc.vehicles)} vehicles, {sc.simulation.duration:g} s, {sc.simulation.solver})")
+
+
+def main():  # pragma: no cover - the console-script entry point
+    app()
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,172 @@
+"""Rigid-body kinematics of a marine vehicle (the paper's eq 5-7; Fossen's notation).
+
+``eta = [x, y, z, phi, theta, psi]``: position (m) and zyx Euler angles (rad) in the
+earth-fixed, north-east-down frame {I}. ``nu = [u, v, w, p, q, r]``: linear (m/s) and
+angular (rad/s) velocity in the body frame {B}. ``eta_dot = J(eta) nu`` (eq 4, 5).
+
+Every function is pure, works on JAX or NumPy arrays, and broadcasts over any
+leading axes (typically the fleet axis ``(N, ...)``).
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+
+from shoal.errors import KinematicsError
+
+#: |cos(theta)| below which T(phi, theta) of eq 7 is treated as singular.
+PITCH_SINGULARITY_COS = 1e-6
+
+
+def _rzyx_entries(phi, theta, psi):
+    """Entries of R_zyx (eq 6) as a 3x3 nested list of arrays (one place for the formula)."""
+    cf, sf = jnp.cos(phi), jnp.sin(phi)
+    ct, st = jnp.cos(theta), jnp.sin(theta)
+    cp, sp = jnp.cos(psi), jnp.sin(psi)
+    return [
+        [cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * cf * st],
+        [sp * ct, cp * cf + sf * st * sp, -cp * sf + st * sp * cf],
+        [-st, ct * sf, ct * cf],
+    ]
+
+
+def _t_entries(phi, theta):
+    """Entries of T(phi, theta) (eq 7) as a 3x3 nested list (``None`` = structural zero, 1 = one)."""
+    cf, sf = jnp.cos(phi), jnp.sin(phi)
+    ct, tt = jnp.cos(theta), jnp.tan(theta)
+    return [[1.0, sf * tt, cf * tt], [None, cf, -sf], [None, sf / ct, cf / ct]]
+
+
+def _t_inv_entries(phi, theta):
+    """Entries of T(phi, theta)^-1 (closed form) as a 3x3 nested list."""
+    cf, sf = jnp.cos(phi), jnp.sin(phi)
+    ct, st = jnp.cos(theta), jnp.sin(theta)
+    return [[1.0, None, -st], [None, cf, ct * sf], [None, -sf, ct * cf]]
+
+
+def _dense(entries, like):
+    """Stack a nested-list matrix into an array ``(..., m, n)`` shaped like ``like``."""
+    zero = jnp.zeros_like(like)
+    rows = [[zero if e is None else e * jnp.ones_like(like) for e in row] for row in entries]
+    return jnp.stack([jnp.stack(r, axis=-1) for r in rows], axis=-2)
+
+
+def apply(entries, x, transpose=False):
+    """Product of a nested-list matrix (entries arrays, scalars or ``None``) with ``x`` (..., n).
+
+    Elementwise only (no dot, no reduction), so XLA fuses it with its neighbours; this is
+    the fast path the engine uses. ``transpose=True`` multiplies by the transpose.
+    """
+    m = [list(r) for r in zip(*entries)] if transpose else entries
+    out = []
+    for row in m:
+        acc = None
+        for j, e in enumerate(row):
+            if e is None:
+                continue
+            term = e * x[..., j]
+            acc = term if acc is None else acc + term
+        out.append(jnp.zeros_like(x[..., 0]) if acc is None else acc)
+    return jnp.stack(out, axis=-1)
+
+
+def rotation_zyx(phi, theta, psi):
+    """R_zyx(phi, theta, psi) of eq 6: body-to-inertial rotation, shape ``(..., 3, 3)``.
+
+    Rotates a body-frame vector into {I}: ``p_dot = R nu_1`` with ``nu_1 = [u, v, w]``.
+    Angles in rad.
+    """
+    like = jnp.asarray(phi) + jnp.asarray(theta) + jnp.asarray(psi)
+    return _dense(_rzyx_entries(phi, theta, psi), like)
+
+
+def euler_rate_matrix(phi, theta):
+    """T(phi, theta) of eq 7: ``[phi_dot, theta_dot, psi_dot] = T [p, q, r]``, ``(..., 3, 3)``.
+
+    Singular at theta = +-90 deg (division by cos(theta)); see :func:`check_attitude`.
+    """
+    return _dense(_t_entries(phi, theta), jnp.asarray(phi) + jnp.asarray(theta))
+
+
+def euler_rate_matrix_inv(phi, theta):
+    """T(phi, theta)^-1 (closed form): ``[p, q, r] = T^-1 [phi_dot, theta_dot, psi_dot]``."""
+    return _dense(_t_inv_entries(phi, theta), jnp.asarray(phi) + jnp.asarray(theta))
+
+
+def _blockdiag(a, b):
+    z = jnp.zeros(a.shape[:-2] + (3, 3), dtype=a.dtype)
+    top = jnp.concatenate([a, z], axis=-1)
+    bottom = jnp.concatenate([z, b], axis=-1)
+    return jnp.concatenate([top, bottom], axis=-2)
+
+
+def J(eta):
+    """J(eta) = blockdiag(R_zyx, T) of eq 5: ``eta_dot = J(eta) nu``; ``(..., 6)`` -> ``(..., 6, 6)``."""
+    phi, theta, psi = eta[..., 3], eta[..., 4], eta[..., 5]
+    return _blockdiag(rotation_zyx(phi, theta, psi), euler_rate_matrix(phi, theta))
+
+
+def J_inv(eta):
+    """J(eta)^-1 = blockdiag(R^T, T^-1): ``nu = J^-1(eta) eta_dot``; ``(..., 6)`` -> ``(..., 6, 6)``."""
+    phi, theta, psi = eta[..., 3], eta[..., 4], eta[..., 5]
+    r = rotation_zyx(phi, theta, psi)
+    return _blockdiag(jnp.swapaxes(r, -1, -2), euler_rate_matrix_inv(phi, theta))
+
+
+def matvec(a, x):
+    """Batched matrix-vector product ``a @ x``: ``(..., m, n), (..., n) -> (..., m)``.
+
+    An unrolled sum of column products (no ``dot``), which XLA fuses with its neighbours.
+    """
+    out = a[..., :, 0] * x[..., None, 0]
+    for j in range(1, a.shape[-1]):
+        out = out + a[..., :, j] * x[..., None, j]
+    return out
+
+
+def eta_dot(eta, nu):
+    """Kinematic equation (eq 4, second line): ``eta_dot = J(eta) nu``, shape ``(..., 6)``.
+
+    Computed block by block (``R_zyx nu_1``, ``T nu_2``) without forming the 6x6 J.
+    """
+    phi, theta, psi = eta[..., 3], eta[..., 4], eta[..., 5]
+    linear = apply(_rzyx_entries(phi, theta, psi), nu[..., :3])
+    angular = apply(_t_entries(phi, theta), nu[..., 3:])
+    return jnp.concatenate([linear, angular], axis=-1)
+
+
+def body_velocity(eta, eta_dot_vec):
+    """``nu = J(eta)^-1 eta_dot`` (eq 5 inverted), shape ``(..., 6)``, without forming J^-1."""
+    phi, theta, psi = eta[..., 3], eta[..., 4], eta[..., 5]
+    linear = apply(_rzyx_entries(phi, theta, psi), eta_dot_vec[..., :3], transpose=True)
+    angular = apply(_t_inv_entries(phi, theta), eta_dot_vec[..., 3:])
+    return jnp.concatenate([linear, angular], axis=-1)
+
+
+def wrap_angle(angle):
+    """Wrap an angle (rad) to [-pi, pi); used for heading and attitude errors."""
+    return (angle + jnp.pi) % (2.0 * jnp.pi) - jnp.pi
+
+
+def pose_error(eta, eta_ref):
+    """``e_p = eta - eta_ref`` (eq 10) with the three Euler-angle entries wrapped to [-pi, pi)."""
+    e = eta - eta_ref
+    return jnp.concatenate([e[..., :3], wrap_angle(e[..., 3:])], axis=-1)
+
+
+def check_attitude(eta, names=None) -> None:
+    """Raise :class:`KinematicsError` if any pitch angle makes T(phi, theta) singular.
+
+    ``eta``: array ``(..., 6)``; ``names`` optionally labels the leading axis.
+    """
+    eta = np.asarray(eta, dtype=float)
+    theta = np.atleast_1d(eta[..., 4]).reshape(-1)
+    bad = np.flatnonzero(np.abs(np.cos(theta)) < PITCH_SINGULARITY_COS)
+    if bad.size:
+        i = int(bad[0])
+        who = names[i] if names is not None else f"vehicle {i}"
+        raise KinematicsError(
+            f"{who}: pitch theta = {np.degrees(theta[i]):.4f} deg is at the +-90 deg singularity "
+            "of the Euler-angle kinematics T(phi, theta) (eq 7); keep |theta| below 90 deg"
+        )

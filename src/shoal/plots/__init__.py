@@ -1,0 +1,1 @@
+"""Figures from a Result. matplotlib is imported lazily, inside the functions."""

@@ -1,0 +1,1 @@
+"""Integrators, the compiled engine, the closed loop and the Result schema."""

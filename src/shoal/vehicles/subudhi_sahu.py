@@ -1,0 +1,151 @@
+"""The paper's 4-DOF decoupled AUV model (eq 13) and its regressor (eq 16-18).
+
+Surge, sway, heave and yaw are decoupled (Subudhi & Sahu, ACODS-2012, section III):
+
+    m11 u_dot + (d11_lin + d11 |u|) u = X
+    m22 v_dot + (d22_lin + d22 |v|) v = Y
+    m33 w_dot + (d33_lin + d33 |w|) w = Z
+    m44 r_dot + (d44_lin + d44 |r|) r = N
+
+with the mass/inertia and damping of Table 1 (from Garus, the paper's ref [11]). Roll
+and pitch are not modelled: p and q stay at their initial values (zero), so phi and
+theta stay at zero too. The state uses Shoal's uniform 6-DOF layout: ``eta`` and ``nu``
+of length 6, ``tau = [X, Y, Z, K, M, N]`` with K and M unused.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import ClassVar
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from shoal.errors import ParameterError
+
+#: Indices (in the 6-DOF nu / tau layout) of the DOFs this model moves: u, v, w, r.
+ACTIVE_DOFS = (0, 1, 2, 5)
+
+#: Names of the paper's parameter vector alpha (eq 18), in the paper's order.
+PAPER_PARAM_NAMES = ("m11", "d11", "m22", "d22", "m33", "d33", "m44", "d44")
+#: Extra entries appended when the regressor carries linear-damping columns.
+LINEAR_PARAM_NAMES = ("d11_lin", "d22_lin", "d33_lin", "d44_lin")
+
+
+def _as4(name, value, *, positive: bool):
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (4,):
+        raise ParameterError(f"{name}: expected 4 values (surge, sway, heave, yaw), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(f"{name}: values must be finite, got {arr.tolist()}")
+    if positive and np.any(arr <= 0):
+        raise ParameterError(f"{name}: every entry must be > 0, got {arr.tolist()}")
+    if not positive and np.any(arr < 0):
+        raise ParameterError(f"{name}: damping must be >= 0 (dissipative), got {arr.tolist()}")
+    return tuple(float(x) for x in arr)
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class FourDOFParams:
+    """Parameters of the 4-DOF model, ordered (surge, sway, heave, yaw).
+
+    Attributes:
+        mass: m11, m22, m33 (kg) and m44 (kg m^2), rigid body plus added mass.
+        linear_damping: d_ii,lin in kg/s (kg m^2/s for yaw).
+        quadratic_damping: d_ii in kg/m (kg m^2 for yaw); the paper's alpha entries.
+
+    Defaults are Table 1 of the paper: m = (99.0, 108.5, 126.5, 29.1),
+    damping 10 + 227.18|u|, 405.42|v|, 10 + 227.18|w|, 1.603 + 12.937|r|.
+    """
+
+    mass: tuple = (99.0, 108.5, 126.5, 29.1)
+    linear_damping: tuple = (10.0, 0.0, 10.0, 1.603)
+    quadratic_damping: tuple = (227.18, 405.42, 227.18, 12.937)
+
+    def __post_init__(self):
+        # Leaves may be tracers when JAX rebuilds the pytree; check only concrete values.
+        if isinstance(self.mass, tuple):
+            object.__setattr__(self, "mass", _as4("mass", self.mass, positive=True))
+            object.__setattr__(self, "linear_damping", _as4("linear_damping", self.linear_damping, positive=False))
+            object.__setattr__(
+                self, "quadratic_damping", _as4("quadratic_damping", self.quadratic_damping, positive=False)
+            )
+
+
+def _expand(values4, fill=0.0):
+    """Place 4 per-DOF values (u, v, w, r) into the 6-DOF layout."""
+    v = jnp.asarray(values4)
+    return jnp.stack([v[..., 0], v[..., 1], v[..., 2], jnp.full_like(v[..., 0], fill), jnp.full_like(v[..., 0], fill), v[..., 3]], axis=-1)
+
+
+@dataclasses.dataclass(frozen=True)
+class SubudhiSahu4DOF:
+    """The paper's vehicle model (eq 13) in Shoal's model interface.
+
+    A model is stateless: it carries only options, and its functions take the
+    parameter set explicitly, so one model serves any fleet and any sweep.
+
+    Args:
+        linear_damping_regressor: if True the regressor gains four columns
+            ``nu_r`` (one per DOF) for the linear damping that Table 1's plant has and
+            eq 18 omits; alpha then ends with ``d11_lin, d22_lin, d33_lin, d44_lin``.
+    """
+
+    linear_damping_regressor: bool = False
+
+    name: ClassVar[str] = "subudhi_sahu_4dof"
+    active_dofs: ClassVar[tuple] = ACTIVE_DOFS
+    Params: ClassVar[type] = FourDOFParams
+
+    @property
+    def param_names(self) -> tuple:
+        """Names of alpha, in order (eq 18, then the optional linear columns)."""
+        return PAPER_PARAM_NAMES + (LINEAR_PARAM_NAMES if self.linear_damping_regressor else ())
+
+    def nu_dot(self, eta, nu, tau, params: FourDOFParams):
+        """Body-frame acceleration from eq 13, shape ``(N, 6)`` (m/s^2, rad/s^2).
+
+        Args:
+            eta: ``(N, 6)`` pose (unused: the model has no restoring forces).
+            nu: ``(N, 6)`` body velocities.
+            tau: ``(N, 6)`` body forces (N) and moments (N m); K and M are ignored.
+            params: :class:`FourDOFParams` (leaves may carry a leading vehicle axis).
+        """
+        del eta
+        m6 = _expand(jnp.asarray(params.mass), fill=1.0)
+        dl6 = _expand(jnp.asarray(params.linear_damping))
+        dq6 = _expand(jnp.asarray(params.quadratic_damping))
+        mask = jnp.array([1.0, 1.0, 1.0, 0.0, 0.0, 1.0])
+        return mask * (tau - (dl6 + dq6 * jnp.abs(nu)) * nu) / m6
+
+    def true_alpha(self, params: FourDOFParams):
+        """The true parameter vector alpha (eq 18) of a parameter set, shape ``(P,)`` or ``(N, P)``."""
+        m = jnp.asarray(params.mass)
+        dq = jnp.asarray(params.quadratic_damping)
+        alpha = jnp.stack([m[..., 0], dq[..., 0], m[..., 1], dq[..., 1], m[..., 2], dq[..., 2], m[..., 3], dq[..., 3]], axis=-1)
+        if self.linear_damping_regressor:
+            alpha = jnp.concatenate([alpha, jnp.asarray(params.linear_damping)], axis=-1)
+        return alpha
+
+    def inertia_diag(self, params: FourDOFParams):
+        """Diagonal of M in the 6-DOF layout (zeros on roll and pitch), for V = s^T M s / 2."""
+        return _expand(jnp.asarray(params.mass), fill=0.0)
+
+    def regressor(self, nu_r, nu_r_dot):
+        """Regressor Y(nu_r, nu_r_dot) of eq 16-18, shape ``(N, 6, P)`` (rows in the tau layout).
+
+        ``Y alpha = M nu_r_dot + D_q |nu_r| nu_r`` (plus ``D_lin nu_r`` with the linear
+        columns). Row i of the paper's 4-row Y is row ``active_dofs[i]`` here; the roll
+        and pitch rows are zero.
+        """
+        zero = jnp.zeros_like(nu_r[..., 0])
+        n_p = len(self.param_names)
+        rows = [[zero] * n_p for _ in range(6)]
+        for k, dof in enumerate(ACTIVE_DOFS):
+            rows[dof][2 * k] = nu_r_dot[..., dof]
+            rows[dof][2 * k + 1] = nu_r[..., dof] * jnp.abs(nu_r[..., dof])
+            if self.linear_damping_regressor:
+                rows[dof][8 + k] = nu_r[..., dof]
+        return jnp.stack([jnp.stack(row, axis=-1) for row in rows], axis=-2)
