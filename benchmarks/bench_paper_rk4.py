@@ -55,10 +55,14 @@ def main():
         times.append(time.perf_counter() - t)
     xs, code = out[0], int(out[1])
     assert code == 0, "the benchmark run diverged"
-    err = np.linalg.norm(np.asarray(xs["eta"])[-1, :, :3] - np.asarray(system.formation.pose(settings.log_times()[-1]))[:, :3], axis=-1)
+    err = np.linalg.norm(
+        np.asarray(xs["eta"])[-1, :, :3] - np.asarray(system.formation.pose(settings.log_times()[-1]))[:, :3], axis=-1
+    )
     med = statistics.median(times)
     steps = settings.n_steps
-    print(f"paper scenario, RK4, {n} AUVs, {args.duration:g} s, dt = {settings.dt} s, {steps} steps, log every {settings.log_every}")
+    print(
+        f"paper scenario, RK4, {n} AUVs, {args.duration:g} s, dt = {settings.dt} s, {steps} steps, log every {settings.log_every}"
+    )
     print(f"compile: {compile_s:.2f} s")
     print(f"run: median {med:.3f} s over {args.repeats} (min {min(times):.3f}, max {max(times):.3f})")
     print(f"vehicle-steps per second: {n * steps / med:.3g}")

@@ -110,6 +110,8 @@ def test_frozen_estimates_never_move(paper):
     true = ds["alpha_true"]
     for name in ("d22", "m33", "d33"):
         series = ah.sel(param=name).values
-        np.testing.assert_allclose(series, 0.5 * true.sel(param=name).values[None, :].repeat(len(series), 0), rtol=1e-13)
+        np.testing.assert_allclose(
+            series, 0.5 * true.sel(param=name).values[None, :].repeat(len(series), 0), rtol=1e-13
+        )
     moved = np.abs(ah.sel(param="m11").values[-1] - ah.sel(param="m11").values[0])
     assert np.all(moved > 1e-3)

@@ -45,7 +45,9 @@ def _check_out_dir(out: Path) -> Path:
         os.close(fd)
         os.unlink(probe)
     except OSError as exc:
-        raise OutputError(f"--out {out}: cannot write there ({exc.strerror or exc}); choose a writable folder") from None
+        raise OutputError(
+            f"--out {out}: cannot write there ({exc.strerror or exc}); choose a writable folder"
+        ) from None
     return out
 
 
@@ -72,12 +74,15 @@ def _summary(metrics: dict, out: Path) -> Table:
     for name, v in metrics["vehicles"].items():
         table.add_row(f"{name} final position error", f"{v['final_position_error_m']:.4g} m")
     for pair, v in metrics["neighbour_pairs"].items():
-        table.add_row(f"{pair} final distance (desired {v['desired_distance_m']:.4g} m)", f"{v['final_distance_m']:.6g} m")
+        table.add_row(
+            f"{pair} final distance (desired {v['desired_distance_m']:.4g} m)", f"{v['final_distance_m']:.6g} m"
+        )
     if "distance_difference" in metrics:
         table.add_row("d12 - d23, final", f"{metrics['distance_difference']['final_m']:.3g} m")
     ts = metrics["settling_time_s"]
     table.add_row(
-        f"settling time (all errors within {metrics['settling_tolerance_m']} m)", "never" if ts is None else f"{ts:.4g} s"
+        f"settling time (all errors within {metrics['settling_tolerance_m']} m)",
+        "never" if ts is None else f"{ts:.4g} s",
     )
     table.add_row("control effort, all vehicles", f"{metrics['control_effort_total_N2s']:.4g} N^2 s")
     table.add_row("solver / steps", f"{metrics['solver']} / {metrics['steps']}")
@@ -88,7 +93,9 @@ def _summary(metrics: dict, out: Path) -> Table:
 @app.command()
 def run(
     scenario: Annotated[str, typer.Argument(help="A built-in scenario name (see `shoal scenarios`) or a .toml file.")],
-    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Output folder (default: runs/<scenario name>).")] = None,
+    out: Annotated[
+        Optional[Path], typer.Option("--out", "-o", help="Output folder (default: runs/<scenario name>).")
+    ] = None,
     duration: Annotated[Optional[float], typer.Option(help="Override simulation.duration (s).")] = None,
     dt: Annotated[Optional[float], typer.Option(help="Override simulation.dt (s).")] = None,
     figures: Annotated[bool, typer.Option(help="Draw the paper's Figs 5-13 into OUT/figures.")] = True,
@@ -118,7 +125,12 @@ def _simulate(sc, show_progress: bool):
 
     if not show_progress:
         return run_scenario(sc)
-    columns = (TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.percentage:>5.1f}%"), TimeElapsedColumn())
+    columns = (
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        TextColumn("{task.percentage:>5.1f}%"),
+        TimeElapsedColumn(),
+    )
     with Progress(*columns, console=err_console, transient=False) as bar:
         task = bar.add_task(f"compiling and simulating {sc.name} ({sc.simulation.solver})", total=1.0)
         started = time.perf_counter()
@@ -172,7 +184,9 @@ def validate(scenario: Annotated[str, typer.Argument(help="A scenario file (.tom
         build(sc)
     except ShoalError as exc:
         _fail(str(exc))
-    console.print(f"{scenario}: valid ({len(sc.vehicles)} vehicles, {sc.simulation.duration:g} s, {sc.simulation.solver})")
+    console.print(
+        f"{scenario}: valid ({len(sc.vehicles)} vehicles, {sc.simulation.duration:g} s, {sc.simulation.solver})"
+    )
 
 
 def main():  # pragma: no cover - the console-script entry point

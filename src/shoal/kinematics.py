@@ -146,7 +146,9 @@ def body_velocity(eta, eta_dot_vec):
 
 def wrap_angle(angle):
     """Wrap an angle (rad) to [-pi, pi); used for heading and attitude errors."""
-    return (angle + jnp.pi) % (2.0 * jnp.pi) - jnp.pi
+    wrapped = (angle + jnp.pi) % (2.0 * jnp.pi) - jnp.pi
+    # Just below -pi the remainder can round up to 2 pi; fold that edge back into range.
+    return jnp.where(wrapped >= jnp.pi, wrapped - 2.0 * jnp.pi, wrapped)
 
 
 def pose_error(eta, eta_ref):

@@ -9,7 +9,9 @@ Definitions (all from the logged samples, so their time resolution is the log in
 * settling time: the earliest logged time from which on every position error and every
   neighbour-distance error stays within ``tolerance_m`` (default 0.05 m); ``None`` if the
   run never settles;
-* control effort of vehicle i: ``integral ||tau_i||^2 dt`` (N^2 s), trapezoidal rule.
+* control effort of vehicle i: ``integral ||tau_i||^2 dt`` (N^2 s) over the run, taken from
+  the Result's ``control_effort``, which the solver integrates with the state (so the
+  brief 10^6 N transient is resolved, not sampled at the log interval).
 """
 
 from __future__ import annotations
@@ -60,9 +62,9 @@ def settling_time(ds: xr.Dataset, tolerance_m: float = DEFAULT_TOLERANCE_M) -> f
 
 
 def control_effort(ds: xr.Dataset) -> np.ndarray:
-    """``(N,)`` integral of ||tau||^2 dt in N^2 s (trapezoidal over the log)."""
-    sq = np.sum(ds["tau"].values ** 2, axis=-1)
-    return np.trapezoid(sq, ds["time"].values, axis=0)
+    """``(N,)`` integral of ||tau||^2 dt over the run, in N^2 s."""
+    e = ds["control_effort"].values
+    return e[-1] - e[0]
 
 
 def compute(ds: xr.Dataset, tolerance_m: float = DEFAULT_TOLERANCE_M) -> dict:

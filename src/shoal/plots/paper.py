@@ -34,13 +34,13 @@ pyplot state). Each PNG is written atomically (temporary file in the same folder
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from shoal.errors import ParameterError
+from shoal.sim.result import write_atomic
 
 __all__ = ["write_paper_figures"]
 
@@ -296,13 +296,8 @@ def _save(fig, path: Path) -> Path:
 
     A failure removes the temporary file and leaves whatever was at ``path`` untouched.
     """
-    tmp = path.with_name(f".{path.name}.part")
     try:
-        fig.savefig(tmp, format="png", dpi=DPI)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+        write_atomic(path, lambda tmp: fig.savefig(tmp, format="png", dpi=DPI))
     finally:
         fig.clear()
     return path

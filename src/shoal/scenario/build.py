@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 
-import jax.numpy as jnp
 import numpy as np
 
 from shoal.control import AdaptiveController, AdaptiveGains
@@ -32,12 +31,7 @@ def _stacked_params(model, scenario: Scenario):
         over = {k: val for k, val in v.params.model_dump().items() if val is not None}
         fields = {k: base[k] for k in ("mass", "linear_damping", "quadratic_damping")} | over
         per_vehicle.append(model.Params(**fields))  # checks each vehicle's values
-    stacked = {
-        k: jnp.asarray(np.array([getattr(p, k) for p in per_vehicle])) for k in ("mass", "linear_damping", "quadratic_damping")
-    }
-    params = object.__new__(model.Params)
-    for k, val in stacked.items():
-        object.__setattr__(params, k, val)
+    params = model.Params.stack(per_vehicle)
     return params
 
 
@@ -57,7 +51,9 @@ def build(scenario: Scenario) -> Built:
     true_alpha = np.asarray(model.true_alpha(params))
     alpha0 = np.array(
         [
-            np.asarray(v.alpha_hat0, dtype=float) if v.alpha_hat0 is not None else c.initial_estimate_scale * true_alpha[i]
+            np.asarray(v.alpha_hat0, dtype=float)
+            if v.alpha_hat0 is not None
+            else c.initial_estimate_scale * true_alpha[i]
             for i, v in enumerate(scenario.vehicles)
         ]
     )
@@ -65,6 +61,7 @@ def build(scenario: Scenario) -> Built:
         "eta": np.array([v.eta0 for v in scenario.vehicles], dtype=float),
         "nu": np.array([v.nu0 for v in scenario.vehicles], dtype=float),
         "alpha_hat": alpha0,
+        "effort": np.zeros(len(scenario.vehicles)),
     }
     s = scenario.simulation
     settings = SolverSettings(

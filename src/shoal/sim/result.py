@@ -15,6 +15,8 @@ nu_ref      (time, vehicle, nu_dof)      reference body velocity J^-1(eta_ref) e
 alpha_hat   (time, vehicle, param)       parameter estimates (units per ``param_units``)
 s           (time, vehicle, nu_dof)      sliding variable nu - nu_r (eq 10), {B}
 lyapunov    (time, vehicle)              V of eq 19 over the adapted parameters (J)
+control_effort (time, vehicle)           running integral of ||tau||^2 dt (N^2 s),
+                                         integrated with the state
 ==========  ===========================  ==========================================
 
 The resolved scenario travels with the file as the TOML text in the global attribute
@@ -45,7 +47,7 @@ PARAM_UNITS = {
     "d11_lin": "kg/s", "d22_lin": "kg/s", "d33_lin": "kg/s", "d44_lin": "kg m^2/s",
 }  # fmt: skip
 
-SCHEMA_VARIABLES = ("eta", "nu", "tau", "eta_ref", "nu_ref", "alpha_hat", "s", "lyapunov")
+SCHEMA_VARIABLES = ("eta", "nu", "tau", "eta_ref", "nu_ref", "alpha_hat", "s", "lyapunov", "control_effort")
 
 
 def make_dataset(t, xs, outputs, *, names, param_names, attrs) -> xr.Dataset:
@@ -55,16 +57,44 @@ def make_dataset(t, xs, outputs, *, names, param_names, attrs) -> xr.Dataset:
         {
             "eta": (dims3 + ("eta_dof",), np.asarray(xs["eta"]), {"units": ETA_UNITS, "long_name": "pose in {I}"}),
             "nu": (dims3 + ("nu_dof",), np.asarray(xs["nu"]), {"units": NU_UNITS, "long_name": "body velocity"}),
-            "tau": (dims3 + ("nu_dof",), np.asarray(outputs["tau"]), {"units": TAU_UNITS, "long_name": "commanded body forces and moments"}),
-            "eta_ref": (dims3 + ("eta_dof",), np.asarray(outputs["eta_ref"]), {"units": ETA_UNITS, "long_name": "reference pose"}),
-            "nu_ref": (dims3 + ("nu_dof",), np.asarray(outputs["nu_ref"]), {"units": NU_UNITS, "long_name": "reference body velocity"}),
+            "tau": (
+                dims3 + ("nu_dof",),
+                np.asarray(outputs["tau"]),
+                {"units": TAU_UNITS, "long_name": "commanded body forces and moments"},
+            ),
+            "eta_ref": (
+                dims3 + ("eta_dof",),
+                np.asarray(outputs["eta_ref"]),
+                {"units": ETA_UNITS, "long_name": "reference pose"},
+            ),
+            "nu_ref": (
+                dims3 + ("nu_dof",),
+                np.asarray(outputs["nu_ref"]),
+                {"units": NU_UNITS, "long_name": "reference body velocity"},
+            ),
             "alpha_hat": (
                 dims3 + ("param",),
                 np.asarray(xs["alpha_hat"]),
-                {"units": "; ".join(f"{p}: {PARAM_UNITS.get(p, '1')}" for p in param_names), "long_name": "parameter estimates"},
+                {
+                    "units": "; ".join(f"{p}: {PARAM_UNITS.get(p, '1')}" for p in param_names),
+                    "long_name": "parameter estimates",
+                },
             ),
-            "s": (dims3 + ("nu_dof",), np.asarray(outputs["s"]), {"units": NU_UNITS, "long_name": "sliding variable nu - nu_r"}),
-            "lyapunov": (dims3, np.asarray(outputs["lyapunov"]), {"units": "J", "long_name": "Lyapunov function V (eq 19)"}),
+            "s": (
+                dims3 + ("nu_dof",),
+                np.asarray(outputs["s"]),
+                {"units": NU_UNITS, "long_name": "sliding variable nu - nu_r"},
+            ),
+            "lyapunov": (
+                dims3,
+                np.asarray(outputs["lyapunov"]),
+                {"units": "J", "long_name": "Lyapunov function V (eq 19)"},
+            ),
+            "control_effort": (
+                dims3,
+                np.asarray(xs["effort"]),
+                {"units": "N^2 s", "long_name": "running integral of ||tau||^2 dt"},
+            ),
         },
         coords={
             "time": ("time", np.asarray(t, dtype=float), {"units": "s"}),
@@ -90,6 +120,9 @@ def write_atomic(path: Path, write) -> None:
     os.close(fd)
     try:
         write(Path(tmp))
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp's 0600 would make results private by accident
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

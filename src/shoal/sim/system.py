@@ -5,8 +5,10 @@ The simulated state is one pytree, a dict of arrays with a leading vehicle axis:
 * ``eta``       (N, 6): pose in {I} (m, rad)
 * ``nu``        (N, 6): body velocity in {B} (m/s, rad/s)
 * ``alpha_hat`` (N, P): the controller's parameter estimates (eq 11)
+* ``effort``    (N,):   running control effort, the integral of ||tau||^2 dt (N^2 s)
 
-so the estimates are integrated by the same integrator as the plant.
+so the estimates, and the effort integral, are integrated by the same integrator as the
+plant (the effort then resolves the fast transient as accurately as the state does).
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ class ClosedLoop:
             "eta": kinematics.eta_dot(x["eta"], x["nu"]),
             "nu": self.model.nu_dot(x["eta"], x["nu"], out["tau"], params),
             "alpha_hat": out["alpha_hat_dot"],
+            "effort": jnp.sum(out["tau"] ** 2, axis=-1),
         }
 
     def outputs(self, t, x):

@@ -34,8 +34,9 @@ LINEAR_PARAM_NAMES = ("d11_lin", "d22_lin", "d33_lin", "d44_lin")
 
 
 def _as4(name, value, *, positive: bool):
+    """Check a (..., 4) parameter array: finite, and > 0 (``positive``) or >= 0 (damping)."""
     arr = np.asarray(value, dtype=float)
-    if arr.shape != (4,):
+    if arr.ndim == 0 or arr.shape[-1] != 4:
         raise ParameterError(f"{name}: expected 4 values (surge, sway, heave, yaw), got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ParameterError(f"{name}: values must be finite, got {arr.tolist()}")
@@ -43,7 +44,7 @@ def _as4(name, value, *, positive: bool):
         raise ParameterError(f"{name}: every entry must be > 0, got {arr.tolist()}")
     if not positive and np.any(arr < 0):
         raise ParameterError(f"{name}: damping must be >= 0 (dissipative), got {arr.tolist()}")
-    return tuple(float(x) for x in arr)
+    return tuple(float(x) for x in arr) if arr.ndim == 1 else arr
 
 
 @jax.tree_util.register_dataclass
@@ -58,6 +59,8 @@ class FourDOFParams:
 
     Defaults are Table 1 of the paper: m = (99.0, 108.5, 126.5, 29.1),
     damping 10 + 227.18|u|, 405.42|v|, 10 + 227.18|w|, 1.603 + 12.937|r|.
+    Each field is 4 values, or an ``(N, 4)`` array for a fleet (one row per vehicle).
+    Concrete values are checked on construction; JAX tracers (inside jit/vmap) are not.
     """
 
     mass: tuple = (99.0, 108.5, 126.5, 29.1)
@@ -65,19 +68,26 @@ class FourDOFParams:
     quadratic_damping: tuple = (227.18, 405.42, 227.18, 12.937)
 
     def __post_init__(self):
-        # Leaves may be tracers when JAX rebuilds the pytree; check only concrete values.
-        if isinstance(self.mass, tuple):
-            object.__setattr__(self, "mass", _as4("mass", self.mass, positive=True))
-            object.__setattr__(self, "linear_damping", _as4("linear_damping", self.linear_damping, positive=False))
-            object.__setattr__(
-                self, "quadratic_damping", _as4("quadratic_damping", self.quadratic_damping, positive=False)
-            )
+        for field, positive in (("mass", True), ("linear_damping", False), ("quadratic_damping", False)):
+            value = getattr(self, field)
+            if not isinstance(value, jax.core.Tracer):
+                object.__setattr__(self, field, _as4(field, value, positive=positive))
+
+    @classmethod
+    def stack(cls, params: list["FourDOFParams"]) -> "FourDOFParams":
+        """One parameter set for a fleet: each field an ``(N, 4)`` array, row i = vehicle i."""
+        return cls(
+            **{f: np.array([getattr(p, f) for p in params]) for f in ("mass", "linear_damping", "quadratic_damping")}
+        )
 
 
 def _expand(values4, fill=0.0):
     """Place 4 per-DOF values (u, v, w, r) into the 6-DOF layout."""
     v = jnp.asarray(values4)
-    return jnp.stack([v[..., 0], v[..., 1], v[..., 2], jnp.full_like(v[..., 0], fill), jnp.full_like(v[..., 0], fill), v[..., 3]], axis=-1)
+    return jnp.stack(
+        [v[..., 0], v[..., 1], v[..., 2], jnp.full_like(v[..., 0], fill), jnp.full_like(v[..., 0], fill), v[..., 3]],
+        axis=-1,
+    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -124,7 +134,9 @@ class SubudhiSahu4DOF:
         """The true parameter vector alpha (eq 18) of a parameter set, shape ``(P,)`` or ``(N, P)``."""
         m = jnp.asarray(params.mass)
         dq = jnp.asarray(params.quadratic_damping)
-        alpha = jnp.stack([m[..., 0], dq[..., 0], m[..., 1], dq[..., 1], m[..., 2], dq[..., 2], m[..., 3], dq[..., 3]], axis=-1)
+        alpha = jnp.stack(
+            [m[..., 0], dq[..., 0], m[..., 1], dq[..., 1], m[..., 2], dq[..., 2], m[..., 3], dq[..., 3]], axis=-1
+        )
         if self.linear_damping_regressor:
             alpha = jnp.concatenate([alpha, jnp.asarray(params.linear_damping)], axis=-1)
         return alpha
