@@ -5,9 +5,11 @@ this benchmark starts every AUV on its reference at rest, with alpha_hat(0) = 0.
 a start that fixed-step RK4 integrates at dt = 0.01 s. Compilation and run are timed
 apart; the run is repeated and its median quoted, with vehicle-steps per second.
 
-    python benchmarks/bench_paper_rk4.py [--repeats 7] [--vehicles 3]
+    python benchmarks/bench_paper_rk4.py [--repeats 7] [--vehicles 3] [--batch 1]
 
-With ``--vehicles N`` the fleet is N AUVs on circles of radius 10, 20, ... m.
+With ``--vehicles N`` the fleet is N AUVs on circles of radius 10, 20, ... m. With
+``--batch B`` the loop runs B such fleets at once under ``jax.vmap`` (each with its masses
+scaled by a different factor in [0.8, 1.2]), the way a Monte Carlo sweep would.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ def main():
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--vehicles", type=int, default=3)
     ap.add_argument("--duration", type=float, default=1000.0)
+    ap.add_argument("--batch", type=int, default=1)
     args = ap.parse_args()
 
     b = build(load("paper"))
@@ -41,32 +44,40 @@ def main():
         system = dataclasses.replace(system, formation=formation, params=params)
     eta0 = np.asarray(system.formation.pose(0.0))
     alpha0 = 0.5 * np.asarray(system.model.true_alpha(system.params))
-    x0 = {"eta": eta0, "nu": np.zeros((n, 6)), "alpha_hat": alpha0}
+    x0 = {"eta": eta0, "nu": np.zeros((n, 6)), "alpha_hat": alpha0, "effort": np.zeros(n)}
     settings = SolverSettings(duration=args.duration, dt=0.01, log_every=10, solver="rk4")
 
     runner = make_rk4_runner(system.vector_field, settings)
+    params = system.params
+    if args.batch > 1:
+        scale = np.linspace(0.8, 1.2, args.batch)
+        params = dataclasses.replace(
+            params, mass=np.asarray(params.mass)[None] * scale[:, None, None]
+        )  # (B, N, 4)
+        params = jax.tree_util.tree_map(lambda a: np.broadcast_to(a, (args.batch, *np.shape(a)[-2:])), params)
+        x0 = jax.tree_util.tree_map(lambda a: np.broadcast_to(a, (args.batch, *np.shape(a))), x0)
+        runner = jax.jit(jax.vmap(runner))
     t = time.perf_counter()
-    compiled = runner.lower(x0, system.params).compile()
+    compiled = runner.lower(x0, params).compile()
     compile_s = time.perf_counter() - t
     times = []
     for _ in range(args.repeats):
         t = time.perf_counter()
-        out = jax.block_until_ready(compiled(x0, system.params))
+        out = jax.block_until_ready(compiled(x0, params))
         times.append(time.perf_counter() - t)
-    xs, code = out[0], int(out[1])
-    assert code == 0, "the benchmark run diverged"
-    err = np.linalg.norm(
-        np.asarray(xs["eta"])[-1, :, :3] - np.asarray(system.formation.pose(settings.log_times()[-1]))[:, :3], axis=-1
-    )
+    xs, code = out[0], np.asarray(out[1])
+    assert np.all(code == 0), "the benchmark run diverged"
+    eta_last = np.asarray(xs["eta"])[..., -1, :, :3]
+    err = np.linalg.norm(eta_last - np.asarray(system.formation.pose(settings.log_times()[-1]))[:, :3], axis=-1)
     med = statistics.median(times)
     steps = settings.n_steps
     print(
-        f"paper scenario, RK4, {n} AUVs, {args.duration:g} s, dt = {settings.dt} s, {steps} steps, log every {settings.log_every}"
+        f"paper scenario, RK4, {n} AUVs x batch {args.batch}, {args.duration:g} s, dt = {settings.dt} s, {steps} steps, log every {settings.log_every}"
     )
     print(f"compile: {compile_s:.2f} s")
     print(f"run: median {med:.3f} s over {args.repeats} (min {min(times):.3f}, max {max(times):.3f})")
-    print(f"vehicle-steps per second: {n * steps / med:.3g}")
-    print(f"final position errors (m): {np.array2string(err, precision=4)}")
+    print(f"vehicle-steps per second: {args.batch * n * steps / med:.3g}")
+    print(f"largest final position error (m): {np.max(err):.4g}")
 
 
 if __name__ == "__main__":

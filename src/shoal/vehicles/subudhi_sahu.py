@@ -47,6 +47,13 @@ def _as4(name, value, *, positive: bool):
     return tuple(float(x) for x in arr) if arr.ndim == 1 else arr
 
 
+def _is_concrete(value) -> bool:
+    """True for user-given numbers; False for what JAX puts in a pytree while tracing."""
+    if isinstance(value, (tuple, list, np.ndarray, int, float)):
+        return True
+    return isinstance(value, jax.Array) and not isinstance(value, jax.core.Tracer)
+
+
 @jax.tree_util.register_dataclass
 @dataclasses.dataclass(frozen=True)
 class FourDOFParams:
@@ -70,7 +77,7 @@ class FourDOFParams:
     def __post_init__(self):
         for field, positive in (("mass", True), ("linear_damping", False), ("quadratic_damping", False)):
             value = getattr(self, field)
-            if not isinstance(value, jax.core.Tracer):
+            if _is_concrete(value):
                 object.__setattr__(self, field, _as4(field, value, positive=positive))
 
     @classmethod
