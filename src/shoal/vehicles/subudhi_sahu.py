@@ -47,14 +47,9 @@ def _as4(name, value, *, positive: bool):
     return tuple(float(x) for x in arr) if arr.ndim == 1 else arr
 
 
-def _is_concrete(value) -> bool:
-    """True for user-given numbers; False for what JAX puts in a pytree while tracing."""
-    if isinstance(value, (tuple, list, np.ndarray, int, float)):
-        return True
-    return isinstance(value, jax.Array) and not isinstance(value, jax.core.Tracer)
+_FIELDS = ("mass", "linear_damping", "quadratic_damping")
 
 
-@jax.tree_util.register_dataclass
 @dataclasses.dataclass(frozen=True)
 class FourDOFParams:
     """Parameters of the 4-DOF model, ordered (surge, sway, heave, yaw).
@@ -67,7 +62,8 @@ class FourDOFParams:
     Defaults are Table 1 of the paper: m = (99.0, 108.5, 126.5, 29.1),
     damping 10 + 227.18|u|, 405.42|v|, 10 + 227.18|w|, 1.603 + 12.937|r|.
     Each field is 4 values, or an ``(N, 4)`` array for a fleet (one row per vehicle).
-    Concrete values are checked on construction; JAX tracers (inside jit/vmap) are not.
+    Values are checked when a user constructs the set; JAX rebuilds it (as a pytree,
+    inside jit/vmap) without checking, since its leaves are then placeholders.
     """
 
     mass: tuple = (99.0, 108.5, 126.5, 29.1)
@@ -75,17 +71,28 @@ class FourDOFParams:
     quadratic_damping: tuple = (227.18, 405.42, 227.18, 12.937)
 
     def __post_init__(self):
-        for field, positive in (("mass", True), ("linear_damping", False), ("quadratic_damping", False)):
+        for field, positive in zip(_FIELDS, (True, False, False), strict=True):
             value = getattr(self, field)
-            if _is_concrete(value):
+            if not isinstance(value, jax.core.Tracer):
                 object.__setattr__(self, field, _as4(field, value, positive=positive))
 
     @classmethod
     def stack(cls, params: list["FourDOFParams"]) -> "FourDOFParams":
         """One parameter set for a fleet: each field an ``(N, 4)`` array, row i = vehicle i."""
-        return cls(
-            **{f: np.array([getattr(p, f) for p in params]) for f in ("mass", "linear_damping", "quadratic_damping")}
-        )
+        return cls(**{f: np.array([getattr(p, f) for p in params]) for f in _FIELDS})
+
+
+def _unflatten_params(_, leaves):
+    # JAX's reconstruction (with tracers, masks or placeholders as leaves) skips the checks.
+    params = object.__new__(FourDOFParams)
+    for field, leaf in zip(_FIELDS, leaves, strict=True):
+        object.__setattr__(params, field, leaf)
+    return params
+
+
+jax.tree_util.register_pytree_node(
+    FourDOFParams, lambda p: (tuple(getattr(p, f) for f in _FIELDS), None), _unflatten_params
+)
 
 
 def _expand(values4, fill=0.0):
