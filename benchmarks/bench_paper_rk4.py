@@ -51,9 +51,7 @@ def main():
     params = system.params
     if args.batch > 1:
         scale = np.linspace(0.8, 1.2, args.batch)
-        params = dataclasses.replace(
-            params, mass=np.asarray(params.mass)[None] * scale[:, None, None]
-        )  # (B, N, 4)
+        params = dataclasses.replace(params, mass=np.asarray(params.mass)[None] * scale[:, None, None])  # (B, N, 4)
         params = jax.tree_util.tree_map(lambda a: np.broadcast_to(a, (args.batch, *np.shape(a)[-2:])), params)
         x0 = jax.tree_util.tree_map(lambda a: np.broadcast_to(a, (args.batch, *np.shape(a))), x0)
         runner = jax.jit(jax.vmap(runner))

@@ -68,3 +68,19 @@ class ConcentricCircles:
     def neighbour_pairs(self) -> tuple:
         """Pairs (i, i+1) whose distance the formation constrains (eq 2)."""
         return tuple((i, i + 1) for i in range(self.n_vehicles - 1))
+
+    def desired_distance(self, i: int, j: int) -> float:
+        """Desired distance (m) between vehicles i and j: ``|R_i - R_j|`` (same phase)."""
+        return abs(self.radii[i] - self.radii[j])
+
+    def init_state(self, eta0):
+        """No strategy state: the references are a function of time alone."""
+        del eta0
+        return None
+
+    def references(self, t, x, accel):
+        """``((eta_r, eta_r_dot, eta_r_ddot), None)`` at ``t``, differentiated exactly."""
+        del x, accel
+        from shoal.formation import reference
+
+        return reference(self, t), None

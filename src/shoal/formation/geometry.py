@@ -102,10 +102,10 @@ def column(n, spacing=10.0) -> np.ndarray:
     return out
 
 
-def wedge(n, spacing=10.0, angle=math.radians(45)) -> np.ndarray:
+def wedge(n, spacing=10.0, angle=math.pi / 4) -> np.ndarray:
     """A V of ``n`` vehicles, apex (vehicle 0) at the path point, arms trailing back.
 
-    ``angle`` (rad, in (0, pi)) is the half-angle of the V: the angle between each arm
+    ``angle`` (rad, in (0, pi); default pi/4 = 45 deg) is the half-angle of the V, between each arm
     and the backward track axis. Vehicles 1, 3, 5, ... form the starboard arm and 2,
     4, 6, ... the port arm; vehicle i >= 1 is the k-th of its arm, k = (i + 1) // 2,
     at distance k * spacing (m) from the apex:

@@ -57,12 +57,12 @@ def build(scenario: Scenario) -> Built:
             for i, v in enumerate(scenario.vehicles)
         ]
     )
-    x0 = {
-        "eta": np.array([v.eta0 for v in scenario.vehicles], dtype=float),
-        "nu": np.array([v.nu0 for v in scenario.vehicles], dtype=float),
-        "alpha_hat": alpha0,
-        "effort": np.zeros(len(scenario.vehicles)),
-    }
+    system = ClosedLoop(model=model, params=params, controller=controller, formation=formation)
+    x0 = system.initial_state(
+        np.array([v.eta0 for v in scenario.vehicles], dtype=float),
+        np.array([v.nu0 for v in scenario.vehicles], dtype=float),
+        alpha0,
+    )
     s = scenario.simulation
     settings = SolverSettings(
         duration=s.duration,
@@ -74,5 +74,4 @@ def build(scenario: Scenario) -> Built:
         max_steps=s.max_steps,
         divergence_bound=s.divergence_bound,
     )
-    system = ClosedLoop(model=model, params=params, controller=controller, formation=formation)
     return Built(system=system, x0=x0, settings=settings, names=tuple(v.name for v in scenario.vehicles))

@@ -205,9 +205,10 @@ def make_rk4_runner(
         bad0 = jnp.where(healthy(z0), -1, 0).astype(jnp.int64)
         (z_last, bad_step), zs = jax.lax.scan(chunk, (z0, bad0), jnp.arange(n_logs))
         status = _status(unravel(z_last), bound)
-        code = jnp.where(bad_step >= 0, jnp.max(status), OK)
+        vehicle = jnp.argmax(status != OK)  # the first offending vehicle, and its own offence
+        code = jnp.where(bad_step >= 0, status[vehicle], OK)
         xs = jax.vmap(unravel)(jnp.concatenate([z0[None], zs], 0))
-        return xs, code, jnp.maximum(bad_step, 0), jnp.argmax(status != OK)
+        return xs, code, jnp.maximum(bad_step, 0), vehicle
 
     return jax.jit(run)
 
@@ -264,12 +265,13 @@ def make_kvaerno5_runner(vector_field: Callable, settings: SolverSettings, t0: f
         status = jax.vmap(lambda x: _status(x, bound))(xs)  # (T, N)
         bad_t = jnp.any(status != OK, axis=1)
         first_t = jnp.argmax(bad_t)
-        failed = sol.result != diffrax.RESULTS.successful
-        code = jnp.where(jnp.any(bad_t), jnp.max(status[first_t]), jnp.where(failed, SOLVER_FAILED, OK))
         veh = jnp.argmax(status[first_t] != OK)
-        n_steps = sol.stats["num_accepted_steps"]
-        # Where the solver stopped early, diffrax fills the remaining saves with inf.
+        # A solver that stops early (step too small, max_steps) leaves the unreached saves
+        # as inf: that is a solver failure at the first unreached time, not a NaN state.
+        failed = sol.result != diffrax.RESULTS.successful
+        code = jnp.where(failed, SOLVER_FAILED, jnp.where(jnp.any(bad_t), status[first_t, veh], OK))
         first_t = jnp.where(jnp.any(bad_t), first_t, len(ts) - 1)
+        n_steps = sol.stats["num_accepted_steps"]
         return xs, code, first_t, veh, n_steps
 
     return jax.jit(run)
@@ -284,11 +286,15 @@ def _raise_divergence(code, when, vehicle, names, settings, bound):
         )
     else:
         fix = "loosen rtol/atol, raise max_steps, use gentler gains, or actuator limits"
+    if code == SOLVER_FAILED:
+        raise DivergenceError(
+            f"kvaerno5 failed before t = {when:.4g} s (step size too small or max_steps = {settings.max_steps} "
+            f"reached); {fix}"
+        )
     what = {
         NONFINITE: "the state became NaN/inf",
         OUT_OF_BOUND: f"a position or velocity exceeded divergence_bound = {bound:g}",
         PITCH_SINGULAR: "pitch reached +-90 deg, where the Euler-angle kinematics (eq 7) are singular",
-        SOLVER_FAILED: "the adaptive solver failed (step size too small or max_steps reached)",
     }[code]
     raise DivergenceError(f"{settings.solver} diverged at t = {when:.4g} s, {who}: {what}; {fix}")
 

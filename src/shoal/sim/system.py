@@ -1,4 +1,4 @@
-"""The closed loop: plant + controller + formation as one pure vector field.
+"""The closed loop: plant + controller + formation strategy as one pure vector field.
 
 The simulated state is one pytree, a dict of arrays with a leading vehicle axis:
 
@@ -6,20 +6,62 @@ The simulated state is one pytree, a dict of arrays with a leading vehicle axis:
 * ``nu``        (N, 6): body velocity in {B} (m/s, rad/s)
 * ``alpha_hat`` (N, P): the controller's parameter estimates (eq 11)
 * ``effort``    (N,):   running control effort, the integral of ||tau||^2 dt (N^2 s)
+* ``formation`` (N, k): the formation strategy's own state, where it has one
+  (consensus: the reference positions r_i)
 
-so the estimates, and the effort integral, are integrated by the same integrator as the
-plant (the effort then resolves the fast transient as accurately as the state does).
+so the estimates, the strategy's state and the effort integral are integrated by the
+same integrator as the plant (the effort then resolves the fast transient as
+accurately as the state does).
+
+A formation strategy provides ``references(t, x, accel) -> ((eta_r, eta_r_dot,
+eta_r_ddot), formation_dot)``; ``accel(ref)`` (given here) is the fleet's ``eta_ddot``
+under a candidate set of references, which leader-follower uses to give followers their
+leader's actual acceleration.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import jax
 import jax.numpy as jnp
 
 from shoal import kinematics
-from shoal.formation import reference
+from shoal.errors import ParameterError
+
+
+@dataclasses.dataclass(frozen=True)
+class Avoidance:
+    """Smooth inter-vehicle repulsion (potential-field collision avoidance).
+
+    For vehicles closer than ``safety_radius`` (m) a force pushes them apart along the
+    line between them:
+
+        f_ij = gain * (1 - d_ij^2 / r_s^2)^2 * (p_i - p_j) / d_ij,   d_ij < r_s
+
+    zero beyond ``r_s`` with a zero derivative there (C1), bounded by ``gain`` (N) as
+    d_ij -> 0. The sum over j is added to the commanded force in the body frame.
+    """
+
+    safety_radius: float = 2.0
+    gain: float = 200.0
+
+    def __post_init__(self):
+        for key in ("safety_radius", "gain"):
+            v = getattr(self, key)
+            if not (math.isfinite(v) and v > 0):
+                raise ParameterError(f"avoidance.{key} must be > 0, got {v}")
+
+    def force(self, p):
+        """Repulsive force on each vehicle in {I}, ``(N, 3)`` N, from positions ``(N, 3)`` m."""
+        diff = p[:, None, :] - p[None, :, :]
+        d2 = jnp.sum(diff * diff, axis=-1)
+        n = p.shape[0]
+        eye = jnp.eye(n, dtype=bool)
+        d = jnp.sqrt(jnp.where(eye, 1.0, d2))
+        weight = jnp.where((d2 < self.safety_radius**2) & ~eye, (1.0 - d2 / self.safety_radius**2) ** 2, 0.0)
+        return jnp.sum((self.gain * weight / d)[..., None] * diff, axis=1)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -30,6 +72,26 @@ class ClosedLoop:
     params: object  # the model's Params with leaves of shape (N, ...)
     controller: object
     formation: object
+    avoidance: Avoidance | None = None
+
+    def _command(self, x, ref):
+        out = self.controller(x["eta"], x["nu"], x["alpha_hat"], ref)
+        if self.avoidance is not None:
+            eta = x["eta"]
+            f_inertial = self.avoidance.force(eta[:, :3])
+            rot = kinematics.rotation_zyx(eta[:, 3], eta[:, 4], eta[:, 5])
+            f_body = jnp.sum(rot * f_inertial[:, :, None], axis=1)  # R^T f
+            out = dict(out, tau=out["tau"] + jnp.concatenate([f_body, jnp.zeros_like(f_body)], axis=-1))
+        return out
+
+    def _references(self, t, x, params):
+        def accel(ref):
+            tau = self._command(x, ref)["tau"]
+            nu_dot = self.model.nu_dot(x["eta"], x["nu"], tau, params)
+            eta_dot = kinematics.eta_dot(x["eta"], x["nu"])
+            return jax.jvp(kinematics.eta_dot, (x["eta"], x["nu"]), (eta_dot, nu_dot))[1]
+
+        return self.formation.references(t, x, accel)
 
     def vector_field(self, t, x, params=None):
         """``dx/dt`` for the state pytree ``x`` at time ``t`` (s).
@@ -38,26 +100,38 @@ class ClosedLoop:
         argument so that a batch of plants is one ``jax.vmap``.
         """
         params = self.params if params is None else params
-        ref = reference(self.formation, t)
-        out = self.controller(x["eta"], x["nu"], x["alpha_hat"], ref)
-        return {
+        ref, formation_dot = self._references(t, x, params)
+        out = self._command(x, ref)
+        dx = {
             "eta": kinematics.eta_dot(x["eta"], x["nu"]),
             "nu": self.model.nu_dot(x["eta"], x["nu"], out["tau"], params),
             "alpha_hat": out["alpha_hat_dot"],
             "effort": jnp.sum(out["tau"] ** 2, axis=-1),
         }
+        if formation_dot is not None:
+            dx["formation"] = formation_dot
+        return dx
 
-    def outputs(self, t, x):
+    def initial_state(self, eta0, nu0, alpha_hat0):
+        """The state pytree at t = 0 (numpy arrays)."""
+        x = {"eta": eta0, "nu": nu0, "alpha_hat": alpha_hat0, "effort": jnp.zeros(eta0.shape[0])}
+        extra = self.formation.init_state(eta0)
+        if extra is not None:
+            x["formation"] = extra
+        return x
+
+    def outputs(self, t, x, params=None):
         """Logged signals at one instant: references, tau, s, V (see :mod:`shoal.sim.result`)."""
-        ref = reference(self.formation, t)
+        params = self.params if params is None else params
+        ref, _ = self._references(t, x, params)
         eta_r, eta_r_dot, _ = ref
-        out = self.controller(x["eta"], x["nu"], x["alpha_hat"], ref)
-        nu_ref = kinematics.matvec(kinematics.J_inv(eta_r), eta_r_dot)
+        out = self._command(x, ref)
+        nu_ref = kinematics.body_velocity(eta_r, eta_r_dot)
         lyap = self.controller.lyapunov(
-            out["s"], x["alpha_hat"], self.model.true_alpha(self.params), self.model.inertia_diag(self.params)
+            out["s"], x["alpha_hat"], self.model.true_alpha(params), self.model.inertia_diag(params)
         )
         return {"eta_ref": eta_r, "nu_ref": nu_ref, "tau": out["tau"], "s": out["s"], "lyapunov": lyap}
 
-    def outputs_over_time(self, ts, xs):
+    def outputs_over_time(self, ts, xs, params=None):
         """:meth:`outputs` mapped over a logged trajectory (leading time axis)."""
-        return jax.vmap(self.outputs)(ts, xs)
+        return jax.vmap(lambda t, x: self.outputs(t, x, params))(ts, xs)

@@ -1,0 +1,271 @@
+"""Formation strategies: how each vehicle's reference is produced.
+
+Every strategy produces the same thing, a per-vehicle reference
+``(eta_r, eta_r_dot, eta_r_ddot)`` (each ``(N, 6)``, earth-fixed NED {I}) that any
+controller consumes. The formation's geometry is a set of offsets ``o_i`` in the path
+frame (along-track, cross-track to starboard, down; m; see :mod:`shoal.formation.geometry`),
+and its centre follows a path ``c(t)`` (:mod:`shoal.paths`).
+
+* :class:`VirtualStructure`: vehicle i tracks ``c(t) + R(chi(t)) o_i``, with ``chi`` the
+  path's tangent heading: the formation is one rigid body moving along the path (the
+  paper's approach, with the radial geometry on a circle).
+* :class:`LeaderFollower`: a follower tracks its leader's *actual* (simulated) pose plus
+  the offset difference, rotated by the leader's actual heading:
+  ``p_f,r = p_L + R(psi_L)(o_f - o_L)``, ``psi_f,r = psi_L``. Roots (no leader) track the
+  virtual structure. Chains and trees are allowed; references are exact, including the
+  leader's acceleration, computed level by level through the closed loop.
+* :class:`Consensus`: formation keeping over a communication graph with a virtual
+  leader known to a subset of vehicles. Each vehicle carries a reference position
+  ``r_i`` (part of the simulated state) driven by the Laplacian consensus law on the
+  vehicles' actual positions:
+
+      zeta_i = p_i - R(chi) o_i
+      r_i_dot = c_dot + d/dt(R(chi) o_i)
+                - gain * [ sum_j a_ij (zeta_i - zeta_j) + b_i (zeta_i - c) ]
+
+  (``a_ij``: the graph's adjacency, ``b_i = 1`` for vehicles that know the virtual
+  leader's position ``c``; all know its velocity ``c_dot``). With perfect tracking
+  ``zeta_dot = c_dot - gain (L + B)(zeta - 1 c)``, which converges to ``zeta_i = c`` when
+  the graph is connected and at least one vehicle is informed.
+
+Heading: ``"fixed"`` (a constant psi, as in the paper) or ``"tangent"`` (the path's
+tangent heading chi).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from shoal import kinematics
+from shoal.errors import ParameterError
+from shoal.formation import graphs
+
+HEADING_MODES = ("fixed", "tangent")
+
+
+def _rotate(offsets, psi):
+    """Path-frame offsets (N, 3) rotated by heading psi about the down axis into {I}."""
+    c, s = jnp.cos(psi), jnp.sin(psi)
+    return jnp.stack(
+        [offsets[..., 0] * c - offsets[..., 1] * s, offsets[..., 0] * s + offsets[..., 1] * c, offsets[..., 2]],
+        axis=-1,
+    )
+
+
+def _time_derivatives(f, t):
+    """``(f, f', f'')`` of a pure function of scalar time, exactly (nested forward mode)."""
+    t = jnp.asarray(t, dtype=jnp.float64)
+
+    def first(tt):
+        return jax.jvp(f, (tt,), (jnp.ones_like(tt),))
+
+    (y, dy), (_, ddy) = jax.jvp(first, (t,), (jnp.ones_like(t),))
+    return y, dy, ddy
+
+
+@dataclasses.dataclass(frozen=True)
+class _PathFrame:
+    """The path, its frame angle and the heading rule shared by every strategy."""
+
+    path: object
+    heading: str = "fixed"
+    heading_value: float = 0.0
+
+    def __post_init__(self):
+        if self.heading not in HEADING_MODES:
+            from shoal.errors import did_you_mean
+
+            raise ParameterError(
+                f"heading '{self.heading}' is unknown{did_you_mean(self.heading, HEADING_MODES)}; "
+                f"choose one of {', '.join(HEADING_MODES)}"
+            )
+        if not math.isfinite(self.heading_value):
+            raise ParameterError(f"heading_value must be finite, got {self.heading_value}")
+
+    def chi(self, t):
+        """Tangent heading of the path at ``t`` (rad): the frame the offsets turn with."""
+        v = jax.jvp(self.path.position, (t,), (jnp.ones_like(t),))[1]
+        speed = jnp.hypot(v[0], v[1])
+        # At rest the tangent is undefined; keep it finite (heading 0) there.
+        return jnp.arctan2(jnp.where(speed > 1e-12, v[1], 0.0), jnp.where(speed > 1e-12, v[0], 1.0))
+
+    def psi(self, t):
+        return self.chi(t) if self.heading == "tangent" else jnp.asarray(self.heading_value, dtype=jnp.float64) + 0 * t
+
+
+def _check_offsets(offsets, n_expected=None):
+    arr = np.asarray(offsets, dtype=float)
+    if arr.ndim != 2 or arr.shape[1] != 3 or not np.all(np.isfinite(arr)):
+        raise ParameterError(
+            f"formation offsets: expected N x 3 finite values (along, cross, down; m), got {arr.shape}"
+        )
+    if n_expected is not None and arr.shape[0] != n_expected:
+        raise ParameterError(f"formation has {arr.shape[0]} slots for {n_expected} vehicles")
+    return arr
+
+
+class _Rigid:
+    """Shared by the strategies whose desired geometry is the rigid offset set."""
+
+    offsets: np.ndarray
+
+    @property
+    def n_vehicles(self) -> int:
+        return int(np.asarray(self.offsets).shape[0])
+
+    def desired_distance(self, i: int, j: int) -> float:
+        """Desired distance (m) between vehicles i and j: ``||o_i - o_j||``."""
+        o = np.asarray(self.offsets)
+        return float(np.linalg.norm(o[i] - o[j]))
+
+    def init_state(self, eta0):
+        """Strategy state carried in the simulation (none for rigid references)."""
+        del eta0
+        return None
+
+
+@dataclasses.dataclass(frozen=True)
+class VirtualStructure(_Rigid):
+    """Each vehicle tracks the centre path plus its offset (rigid formation)."""
+
+    frame: _PathFrame
+    offsets: np.ndarray
+    name = "virtual_structure"
+
+    def __post_init__(self):
+        object.__setattr__(self, "offsets", _check_offsets(self.offsets))
+
+    def pose(self, t):
+        """Reference pose of every vehicle, ``(N, 6)``; a pure function of ``t`` (s)."""
+        c = self.frame.path.position(t)
+        p = c[None, :] + _rotate(jnp.asarray(self.offsets), self.frame.chi(t))
+        zeros = jnp.zeros((self.n_vehicles,))
+        psi = self.frame.psi(t) + zeros
+        return jnp.concatenate([p, jnp.stack([zeros, zeros, psi], axis=-1)], axis=-1)
+
+    def references(self, t, x, accel):
+        """``((eta_r, eta_r_dot, eta_r_ddot), None)``: the plan, differentiated exactly."""
+        del x, accel
+        return _time_derivatives(self.pose, t), None
+
+    def neighbour_pairs(self):
+        return tuple((i, j) for i in range(self.n_vehicles) for j in range(i + 1, self.n_vehicles))
+
+
+@dataclasses.dataclass(frozen=True)
+class LeaderFollower(_Rigid):
+    """Followers track their leader's actual pose plus the offset difference.
+
+    ``leaders[i]`` is vehicle i's leader, or ``None`` for a root (which tracks the path
+    like a virtual structure).
+    """
+
+    frame: _PathFrame
+    offsets: np.ndarray
+    leaders: tuple
+    name = "leader_follower"
+
+    def __post_init__(self):
+        object.__setattr__(self, "offsets", _check_offsets(self.offsets))
+        if len(self.leaders) != self.n_vehicles:
+            raise ParameterError(f"leaders: {len(self.leaders)} entries for {self.n_vehicles} vehicles")
+        depth, _ = graphs.validate_leaders(list(self.leaders))
+        object.__setattr__(self, "_depth", tuple(int(d) for d in depth))
+
+    @property
+    def depth(self) -> int:
+        return max(self._depth)
+
+    def _root_pose(self, t):
+        return VirtualStructure(self.frame, self.offsets).pose(t)
+
+    def references(self, t, x, accel):
+        """References level by level: roots from the plan, then each follower from its
+        leader's actual pose, velocity and acceleration (``accel(ref)`` gives the fleet's
+        ``eta_ddot`` under a set of references)."""
+        plan = _time_derivatives(self._root_pose, t)
+        is_root = jnp.array([lead is None for lead in self.leaders])
+        lead = jnp.array([i if lead is None else lead for i, lead in enumerate(self.leaders)])
+        delta = jnp.asarray(self.offsets) - jnp.asarray(self.offsets)[lead]
+        eta = x["eta"]
+        eta_dot = kinematics.eta_dot(eta, x["nu"])
+
+        def follow(eta_l):
+            p = eta_l[:, :3] + _rotate(delta, eta_l[:, 5])
+            zeros = jnp.zeros_like(eta_l[:, 0])
+            return jnp.concatenate([p, jnp.stack([zeros, zeros, eta_l[:, 5]], axis=-1)], axis=-1)
+
+        ref = plan
+        for _ in range(self.depth):
+            eta_ddot = accel(ref)
+            el, eld, eldd = eta[lead], eta_dot[lead], eta_ddot[lead]
+            pose_f, vel_f = jax.jvp(follow, (el,), (eld,))
+            _, acc_f = jax.jvp(lambda e, ed: jax.jvp(follow, (e,), (ed,))[1], (el, eld), (eld, eldd))
+            ref = tuple(jnp.where(is_root[:, None], r_plan, r_f) for r_plan, r_f in zip(plan, (pose_f, vel_f, acc_f)))
+        return ref, None
+
+    def neighbour_pairs(self):
+        return tuple(sorted((min(i, lead), max(i, lead)) for i, lead in enumerate(self.leaders) if lead is not None))
+
+
+@dataclasses.dataclass(frozen=True)
+class Consensus(_Rigid):
+    """Laplacian consensus on the vehicles' implied formation centres (module docstring)."""
+
+    frame: _PathFrame
+    offsets: np.ndarray
+    edges: tuple
+    informed: tuple
+    gain: float = 0.2
+    name = "consensus"
+
+    def __post_init__(self):
+        object.__setattr__(self, "offsets", _check_offsets(self.offsets))
+        n = self.n_vehicles
+        edges = graphs.edges_from([list(e) for e in self.edges], n)
+        graphs.require_connected(edges, n)
+        object.__setattr__(self, "edges", tuple(tuple(e) for e in edges))
+        informed = tuple(int(i) for i in self.informed)
+        if not informed or any(i < 0 or i >= n for i in informed) or len(set(informed)) != len(informed):
+            raise ParameterError(
+                f"informed: expected distinct vehicle indices in 0..{n - 1} (at least one), got {list(self.informed)}"
+            )
+        object.__setattr__(self, "informed", informed)
+        if not (math.isfinite(self.gain) and self.gain > 0):
+            raise ParameterError(f"consensus gain must be > 0 (1/s), got {self.gain}")
+
+    def init_state(self, eta0):
+        """The reference positions r_i start at the vehicles' initial positions."""
+        return jnp.asarray(np.asarray(eta0)[:, :3], dtype=jnp.float64)
+
+    def _offsets_world(self, t):
+        return _rotate(jnp.asarray(self.offsets), self.frame.chi(t))
+
+    def references(self, t, x, accel):
+        del accel
+        n = self.n_vehicles
+        lap = jnp.asarray(graphs.laplacian([list(e) for e in self.edges], n), dtype=jnp.float64)
+        b = jnp.zeros(n).at[jnp.array(self.informed)].set(1.0)
+        c, c_dot, c_ddot = _time_derivatives(self.frame.path.position, t)
+        o, o_dot, o_ddot = _time_derivatives(self._offsets_world, t)
+        psi, psi_dot, psi_ddot = _time_derivatives(self.frame.psi, t)
+        p = x["eta"][:, :3]
+        p_dot = kinematics.eta_dot(x["eta"], x["nu"])[:, :3]
+        zeta, zeta_dot = p - o, p_dot - o_dot
+        r = x["formation"]
+        r_dot = c_dot[None] + o_dot - self.gain * (lap @ zeta + b[:, None] * (zeta - c[None]))
+        r_ddot = c_ddot[None] + o_ddot - self.gain * (lap @ zeta_dot + b[:, None] * (zeta_dot - c_dot[None]))
+        zeros = jnp.zeros((n, 2))
+        ones = jnp.ones((n, 1))
+        eta_r = jnp.concatenate([r, zeros, psi * ones], axis=-1)
+        eta_r_dot = jnp.concatenate([r_dot, zeros, psi_dot * ones], axis=-1)
+        eta_r_ddot = jnp.concatenate([r_ddot, zeros, psi_ddot * ones], axis=-1)
+        return (eta_r, eta_r_dot, eta_r_ddot), r_dot
+
+    def neighbour_pairs(self):
+        return self.edges
