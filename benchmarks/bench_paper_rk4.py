@@ -22,8 +22,7 @@ import time
 import jax
 import numpy as np
 
-from shoal.formation import ConcentricCircles
-from shoal.scenario import build, load
+from shoal.scenario import build, load, validate
 from shoal.sim.engine import SolverSettings, make_rk4_runner
 
 
@@ -35,16 +34,15 @@ def main():
     ap.add_argument("--batch", type=int, default=1)
     args = ap.parse_args()
 
-    b = build(load("paper"))
     n = args.vehicles
-    system = b.system
-    if n != 3:
-        formation = ConcentricCircles(radii=tuple(10.0 * (i + 1) for i in range(n)))
-        params = jax.tree_util.tree_map(lambda a: np.repeat(np.asarray(a)[:1], n, axis=0), system.params)
-        system = dataclasses.replace(system, formation=formation, params=params)
-    eta0 = np.asarray(system.formation.pose(0.0))
-    alpha0 = 0.5 * np.asarray(system.model.true_alpha(system.params))
-    x0 = {"eta": eta0, "nu": np.zeros((n, 6)), "alpha_hat": alpha0, "effort": np.zeros(n)}
+    doc = load("paper").model_dump(exclude_none=True)
+    radii = [10.0 * (i + 1) for i in range(n)]
+    doc["formation"].update(radii=radii, radius_centre=float(np.mean(radii)))
+    doc["path"]["radius"] = float(np.mean(radii))
+    del doc["vehicles"]
+    doc["fleet"] = {"count": n, "initial": "on_reference"}  # on the references, at rest
+    b = build(validate(doc))
+    system, x0 = b.system, b.x0
     settings = SolverSettings(duration=args.duration, dt=0.01, log_every=10, solver="rk4")
 
     runner = make_rk4_runner(system.vector_field, settings)

@@ -188,6 +188,6 @@ def test_validate_and_scenarios(tmp_path):
     assert res.exit_code == 0 and "paper:" in res.output
     bad = _write(
         tmp_path / "m.toml",
-        "[[vehicles]]\nname = 'a'\neta0 = [0, 0, 0, 0, 0, 0]\n[model]\nmass = [0, 1, 1, 1]\n[formation]\nradii = [5.0]\n",
+        "[[vehicles]]\nname = 'a'\neta0 = [0, 0, 0, 0, 0, 0]\n[model]\nmass = [0, 1, 1, 1]\n",
     )
     _one_line_error(invoke("validate", bad), "model.mass[0]", "greater than 0")

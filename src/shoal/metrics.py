@@ -1,17 +1,21 @@
-"""Metrics: pure functions of a Result (:mod:`shoal.sim.result`).
+"""Metrics: pure functions of a Result (:mod:`shoal.sim.result`), for any fleet and formation.
 
-Definitions (all from the logged samples, so their time resolution is the log interval):
+Definitions (from the logged samples, so their time resolution is the log interval):
 
-* position error of vehicle i: ``e_i(t) = ||p_i(t) - p_ref,i(t)||`` (m), p = (x, y, z);
-* neighbour distance ``d_ij(t) = ||p_i - p_j||`` (m) for the formation's neighbour
-  pairs; its error is ``d_ij - d_ij,desired`` with the desired distance taken from the
-  references, ``||p_ref,i - p_ref,j||``;
-* settling time: the earliest logged time from which on every position error and every
-  neighbour-distance error stays within ``tolerance_m`` (default 0.05 m); ``None`` if the
-  run never settles;
-* control effort of vehicle i: ``integral ||tau_i||^2 dt`` (N^2 s) over the run, taken from
-  the Result's ``control_effort``, which the solver integrates with the state (so the
-  brief 10^6 N transient is resolved, not sampled at the log interval).
+* tracking (position) error of vehicle i: ``e_i(t) = ||p_i(t) - p_ref,i(t)||`` (m), p = (x, y, z),
+  against the reference its strategy gave it;
+* distance of a pair: ``d_ij(t) = ||p_i - p_j||`` (m); its desired value ``d*_ij`` is the
+  formation geometry's ``||o_i - o_j||`` (rigid formations), or, for a Result without
+  geometry, ``||p_ref,i - p_ref,j||``; its error is ``d_ij - d*_ij``;
+* formation error at time t over a set of pairs: the RMS and the largest |d_ij - d*_ij|; the
+  sets are the formation's **edges** (the Result's ``pair_i``/``pair_j``: consecutive vehicles for
+  a virtual structure, leader links for leader-follower, graph edges for consensus) and **all
+  pairs**;
+* settling time: the earliest logged time from which on every tracking error and every edge's
+  distance error stays within ``tolerance_m`` (default 0.05 m); ``None`` if it never settles;
+* control effort of vehicle i: ``integral ||tau_i||^2 dt`` (N^2 s), from the Result's
+  ``control_effort``, which the solver integrates with the state;
+* minimum separation: the smallest distance between any two vehicles over the run (m).
 """
 
 from __future__ import annotations
@@ -23,24 +27,56 @@ DEFAULT_TOLERANCE_M = 0.05
 
 
 def position_error(ds: xr.Dataset) -> np.ndarray:
-    """``(T, N)`` Euclidean position error in m."""
+    """``(T, N)`` Euclidean tracking error in m."""
     d = ds["eta"].values[..., :3] - ds["eta_ref"].values[..., :3]
     return np.linalg.norm(d, axis=-1)
 
 
-def neighbour_pairs(ds: xr.Dataset) -> list[tuple[int, int]]:
-    """Neighbour pairs (i, i+1): the pairs the formation constrains (eq 2)."""
+def edge_pairs(ds: xr.Dataset) -> list[tuple[int, int]]:
+    """The formation's edges: the Result's ``pair_i``/``pair_j``, else consecutive vehicles."""
+    if "pair_i" in ds.coords:
+        return [(int(i), int(j)) for i, j in zip(ds["pair_i"].values, ds["pair_j"].values, strict=True)]
     n = ds.sizes["vehicle"]
     return [(i, i + 1) for i in range(n - 1)]
 
 
+def all_pairs(ds: xr.Dataset) -> list[tuple[int, int]]:
+    n = ds.sizes["vehicle"]
+    return [(i, j) for i in range(n) for j in range(i + 1, n)]
+
+
 def distances(ds: xr.Dataset, pairs=None) -> tuple[np.ndarray, np.ndarray]:
-    """Actual and desired distances ``(T, n_pairs)`` in m."""
-    pairs = neighbour_pairs(ds) if pairs is None else pairs
-    p, r = ds["eta"].values[..., :3], ds["eta_ref"].values[..., :3]
-    actual = np.stack([np.linalg.norm(p[:, i] - p[:, j], axis=-1) for i, j in pairs], axis=-1)
-    desired = np.stack([np.linalg.norm(r[:, i] - r[:, j], axis=-1) for i, j in pairs], axis=-1)
+    """Actual ``(T, P)`` and desired distances (m) of ``pairs`` (default: the edges)."""
+    pairs = edge_pairs(ds) if pairs is None else list(pairs)
+    p = ds["eta"].values[..., :3]
+    n_t = p.shape[0]
+    if not pairs:
+        return np.zeros((n_t, 0)), np.zeros((n_t, 0))
+    i, j = np.array(pairs).T
+    actual = np.linalg.norm(p[:, i] - p[:, j], axis=-1)
+    if "formation_offset" in ds:
+        o = ds["formation_offset"].values
+        desired = np.broadcast_to(np.linalg.norm(o[i] - o[j], axis=-1), actual.shape)
+    else:
+        r = ds["eta_ref"].values[..., :3]
+        desired = np.linalg.norm(r[:, i] - r[:, j], axis=-1)
     return actual, desired
+
+
+def formation_error(ds: xr.Dataset, pairs=None) -> tuple[np.ndarray, np.ndarray]:
+    """``(rms, max)`` over ``pairs`` of |d_ij - d*_ij| at every logged time, each ``(T,)`` m."""
+    actual, desired = distances(ds, pairs)
+    if actual.shape[1] == 0:
+        zero = np.zeros(actual.shape[0])
+        return zero, zero
+    err = np.abs(actual - desired)
+    return np.sqrt(np.mean(err**2, axis=1)), np.max(err, axis=1)
+
+
+def min_separation(ds: xr.Dataset) -> float:
+    """Smallest distance between any two vehicles over the run (m); inf for one vehicle."""
+    actual, _ = distances(ds, all_pairs(ds))
+    return float(np.min(actual)) if actual.size else float("inf")
 
 
 def settling_index(ok: np.ndarray) -> int | None:
@@ -53,10 +89,7 @@ def settling_index(ok: np.ndarray) -> int | None:
 
 def settling_time(ds: xr.Dataset, tolerance_m: float = DEFAULT_TOLERANCE_M) -> float | None:
     """Formation settling time in s (criterion in the module docstring)."""
-    actual, desired = distances(ds)
-    ok = np.all(position_error(ds) <= tolerance_m, axis=1)
-    if actual.size:
-        ok &= np.all(np.abs(actual - desired) <= tolerance_m, axis=1)
+    ok = np.all(position_error(ds) <= tolerance_m, axis=1) & (formation_error(ds)[1] <= tolerance_m)
     i = settling_index(ok)
     return None if i is None else float(ds["time"].values[i])
 
@@ -67,12 +100,25 @@ def control_effort(ds: xr.Dataset) -> np.ndarray:
     return e[-1] - e[0]
 
 
+def _formation_summary(ds, pairs, after) -> dict:
+    rms, worst = formation_error(ds, pairs)
+    return {
+        "pairs": len(pairs),
+        "rms_over_run_m": float(np.sqrt(np.mean(rms**2))),
+        "max_over_run_m": float(np.max(worst)),
+        "final_rms_m": float(rms[-1]),
+        "final_max_m": float(worst[-1]),
+        "max_after_settling_m": float(np.max(worst[after])),
+    }
+
+
 def compute(ds: xr.Dataset, tolerance_m: float = DEFAULT_TOLERANCE_M) -> dict:
     """All metrics as a JSON-ready dict."""
     t = ds["time"].values
     names = [str(n) for n in ds["vehicle_name"].values]
     err = position_error(ds)
-    actual, desired = distances(ds)
+    edges = edge_pairs(ds)
+    actual, desired = distances(ds, edges)
     t_settle = settling_time(ds, tolerance_m)
     after = t >= (t_settle if t_settle is not None else t[-1])
     effort = control_effort(ds)
@@ -86,7 +132,7 @@ def compute(ds: xr.Dataset, tolerance_m: float = DEFAULT_TOLERANCE_M) -> dict:
         for i, name in enumerate(names)
     }
     pairs = {}
-    for k, (i, j) in enumerate(neighbour_pairs(ds)):
+    for k, (i, j) in enumerate(edges):
         derr = actual[:, k] - desired[:, k]
         pairs[f"{names[i]}-{names[j]}"] = {
             "desired_distance_m": float(desired[-1, k]),
@@ -97,13 +143,22 @@ def compute(ds: xr.Dataset, tolerance_m: float = DEFAULT_TOLERANCE_M) -> dict:
     out = {
         "scenario": str(ds.attrs.get("scenario_name", "")),
         "solver": str(ds.attrs.get("solver", "")),
+        "vehicles_count": len(names),
         "duration_s": float(t[-1] - t[0]),
         "settling_tolerance_m": tolerance_m,
         "settling_time_s": t_settle,
         "settling_criterion": (
-            f"earliest logged time after which every position error and every neighbour-distance "
+            f"earliest logged time after which every tracking error and every edge's distance "
             f"error stays within {tolerance_m} m"
         ),
+        "tracking_error": {
+            "rms_m": float(np.sqrt(np.mean(err**2))),
+            "final_max_m": float(np.max(err[-1])),
+            "max_after_settling_m": float(np.max(err[after])),
+        },
+        "formation_error_edges": _formation_summary(ds, edges, after),
+        "formation_error_all_pairs": _formation_summary(ds, all_pairs(ds), after),
+        "min_separation_m": min_separation(ds),
         "vehicles": vehicles,
         "neighbour_pairs": pairs,
         "control_effort_total_N2s": float(np.sum(effort)),
@@ -111,11 +166,12 @@ def compute(ds: xr.Dataset, tolerance_m: float = DEFAULT_TOLERANCE_M) -> dict:
         "compile_time_s": float(ds.attrs.get("compile_time_s", float("nan"))),
         "steps": int(ds.attrs.get("steps", 0)),
     }
-    if len(pairs) >= 2:
+    if len(edges) >= 2 and edges[0][1] == edges[1][0]:
         d01 = actual[:, 0] - actual[:, 1]
+        a, b, c = names[edges[0][0]], names[edges[0][1]], names[edges[1][1]]
         out["distance_difference"] = {
-            "definition": "d(0,1) - d(1,2): the paper's Fig 13",
-            "initial_m": float(d01[0]),
-            "final_m": float(d01[-1]),
+            "definition": f"d({a},{b}) - d({b},{c}) - its desired value: the paper's Fig 13",
+            "initial_m": float(d01[0] - (desired[0, 0] - desired[0, 1])),
+            "final_m": float(d01[-1] - (desired[-1, 0] - desired[-1, 1])),
         }
     return out

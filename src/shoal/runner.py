@@ -40,4 +40,5 @@ def run(scenario: Scenario, *, progress=None):
         {"units": ds["alpha_hat"].attrs["units"], "long_name": "true parameters of the simulated plant"},
     )
     ds["gamma"] = (("param",), np.asarray(b.system.controller.gains.Gamma), {"units": "1", "long_name": "diag Gamma"})
+    result_mod.add_formation(ds, b.pairs, np.asarray(b.system.formation.offsets))
     return ds

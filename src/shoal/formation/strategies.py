@@ -20,13 +20,15 @@ and its centre follows a path ``c(t)`` (:mod:`shoal.paths`).
   vehicles' actual positions:
 
       zeta_i = p_i - R(chi) o_i
-      r_i_dot = c_dot + d/dt(R(chi) o_i)
-                - gain * [ sum_j a_ij (zeta_i - zeta_j) + b_i (zeta_i - c) ]
+      u_i = -gain * [ sum_j a_ij (zeta_i - zeta_j) + b_i (zeta_i - c) ]
+      r_i_dot = c_dot + d/dt(R(chi) o_i) + sat(u_i),   sat(u) = u v_max / sqrt(v_max^2 + |u|^2)
 
   (``a_ij``: the graph's adjacency, ``b_i = 1`` for vehicles that know the virtual
-  leader's position ``c``; all know its velocity ``c_dot``). With perfect tracking
-  ``zeta_dot = c_dot - gain (L + B)(zeta - 1 c)``, which converges to ``zeta_i = c`` when
-  the graph is connected and at least one vehicle is informed.
+  leader's position ``c``; all know its velocity ``c_dot``; ``v_max = max_speed`` bounds
+  the correction's speed smoothly, so a scattered start does not ask for huge speeds).
+  With perfect tracking and small errors ``zeta_dot = c_dot - gain (L + B)(zeta - 1 c)``,
+  which converges to ``zeta_i = c`` when the graph is connected and at least one vehicle
+  is informed. ``r_i_ddot`` is the exact derivative (forward-mode AD through ``sat``).
 
 Heading: ``"fixed"`` (a constant psi, as in the paper) or ``"tangent"`` (the path's
 tangent heading chi).
@@ -42,35 +44,25 @@ import jax.numpy as jnp
 import numpy as np
 
 from shoal import kinematics
-from shoal.errors import ParameterError
+from shoal.differentiation import time_jets
+from shoal.errors import ParameterError, did_you_mean
 from shoal.formation import graphs
+from shoal.formation.geometry import to_inertial
+from shoal.paths import tangent_heading
 
 HEADING_MODES = ("fixed", "tangent")
 
 
-def _rotate(offsets, psi):
-    """Path-frame offsets (N, 3) rotated by heading psi about the down axis into {I}."""
-    c, s = jnp.cos(psi), jnp.sin(psi)
-    return jnp.stack(
-        [offsets[..., 0] * c - offsets[..., 1] * s, offsets[..., 0] * s + offsets[..., 1] * c, offsets[..., 2]],
-        axis=-1,
-    )
-
-
-def _time_derivatives(f, t):
-    """``(f, f', f'')`` of a pure function of scalar time, exactly (nested forward mode)."""
-    t = jnp.asarray(t, dtype=jnp.float64)
-
-    def first(tt):
-        return jax.jvp(f, (tt,), (jnp.ones_like(tt),))
-
-    (y, dy), (_, ddy) = jax.jvp(first, (t,), (jnp.ones_like(t),))
-    return y, dy, ddy
-
-
 @dataclasses.dataclass(frozen=True)
-class _PathFrame:
-    """The path, its frame angle and the heading rule shared by every strategy."""
+class PathFrame:
+    """The centre path, the frame the offsets turn with, and the vehicles' heading rule.
+
+    Attributes:
+        path: a path of :mod:`shoal.paths` (the formation's centre, {I}).
+        heading: ``"fixed"`` (every vehicle's reference heading is ``heading_value``) or
+            ``"tangent"`` (the path's course).
+        heading_value: rad, for ``"fixed"``.
+    """
 
     path: object
     heading: str = "fixed"
@@ -78,8 +70,6 @@ class _PathFrame:
 
     def __post_init__(self):
         if self.heading not in HEADING_MODES:
-            from shoal.errors import did_you_mean
-
             raise ParameterError(
                 f"heading '{self.heading}' is unknown{did_you_mean(self.heading, HEADING_MODES)}; "
                 f"choose one of {', '.join(HEADING_MODES)}"
@@ -88,11 +78,9 @@ class _PathFrame:
             raise ParameterError(f"heading_value must be finite, got {self.heading_value}")
 
     def chi(self, t):
-        """Tangent heading of the path at ``t`` (rad): the frame the offsets turn with."""
-        v = jax.jvp(self.path.position, (t,), (jnp.ones_like(t),))[1]
-        speed = jnp.hypot(v[0], v[1])
-        # At rest the tangent is undefined; keep it finite (heading 0) there.
-        return jnp.arctan2(jnp.where(speed > 1e-12, v[1], 0.0), jnp.where(speed > 1e-12, v[0], 1.0))
+        """The path's course at ``t`` (rad): the frame the offsets turn with
+        (:func:`shoal.paths.tangent_heading`; 0 where the path is at rest)."""
+        return tangent_heading(self.path, t)[0]
 
     def psi(self, t):
         return self.chi(t) if self.heading == "tangent" else jnp.asarray(self.heading_value, dtype=jnp.float64) + 0 * t
@@ -133,7 +121,7 @@ class _Rigid:
 class VirtualStructure(_Rigid):
     """Each vehicle tracks the centre path plus its offset (rigid formation)."""
 
-    frame: _PathFrame
+    frame: PathFrame
     offsets: np.ndarray
     name = "virtual_structure"
 
@@ -143,7 +131,7 @@ class VirtualStructure(_Rigid):
     def pose(self, t):
         """Reference pose of every vehicle, ``(N, 6)``; a pure function of ``t`` (s)."""
         c = self.frame.path.position(t)
-        p = c[None, :] + _rotate(jnp.asarray(self.offsets), self.frame.chi(t))
+        p = c[None, :] + to_inertial(jnp.asarray(self.offsets), self.frame.chi(t))
         zeros = jnp.zeros((self.n_vehicles,))
         psi = self.frame.psi(t) + zeros
         return jnp.concatenate([p, jnp.stack([zeros, zeros, psi], axis=-1)], axis=-1)
@@ -151,10 +139,11 @@ class VirtualStructure(_Rigid):
     def references(self, t, x, accel):
         """``((eta_r, eta_r_dot, eta_r_ddot), None)``: the plan, differentiated exactly."""
         del x, accel
-        return _time_derivatives(self.pose, t), None
+        return time_jets(self.pose, t), None
 
     def neighbour_pairs(self):
-        return tuple((i, j) for i in range(self.n_vehicles) for j in range(i + 1, self.n_vehicles))
+        """Consecutive vehicles (i, i+1): the pairs the paper's formation constraint (eq 2) names."""
+        return tuple((i, i + 1) for i in range(self.n_vehicles - 1))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -165,7 +154,7 @@ class LeaderFollower(_Rigid):
     like a virtual structure).
     """
 
-    frame: _PathFrame
+    frame: PathFrame
     offsets: np.ndarray
     leaders: tuple
     name = "leader_follower"
@@ -188,7 +177,7 @@ class LeaderFollower(_Rigid):
         """References level by level: roots from the plan, then each follower from its
         leader's actual pose, velocity and acceleration (``accel(ref)`` gives the fleet's
         ``eta_ddot`` under a set of references)."""
-        plan = _time_derivatives(self._root_pose, t)
+        plan = time_jets(self._root_pose, t)
         is_root = jnp.array([lead is None for lead in self.leaders])
         lead = jnp.array([i if lead is None else lead for i, lead in enumerate(self.leaders)])
         delta = jnp.asarray(self.offsets) - jnp.asarray(self.offsets)[lead]
@@ -196,7 +185,7 @@ class LeaderFollower(_Rigid):
         eta_dot = kinematics.eta_dot(eta, x["nu"])
 
         def follow(eta_l):
-            p = eta_l[:, :3] + _rotate(delta, eta_l[:, 5])
+            p = eta_l[:, :3] + to_inertial(delta, eta_l[:, 5])
             zeros = jnp.zeros_like(eta_l[:, 0])
             return jnp.concatenate([p, jnp.stack([zeros, zeros, eta_l[:, 5]], axis=-1)], axis=-1)
 
@@ -217,11 +206,12 @@ class LeaderFollower(_Rigid):
 class Consensus(_Rigid):
     """Laplacian consensus on the vehicles' implied formation centres (module docstring)."""
 
-    frame: _PathFrame
+    frame: PathFrame
     offsets: np.ndarray
     edges: tuple
     informed: tuple
     gain: float = 0.2
+    max_speed: float = 1.0
     name = "consensus"
 
     def __post_init__(self):
@@ -237,29 +227,38 @@ class Consensus(_Rigid):
             )
         object.__setattr__(self, "informed", informed)
         if not (math.isfinite(self.gain) and self.gain > 0):
-            raise ParameterError(f"consensus gain must be > 0 (1/s), got {self.gain}")
+            raise ParameterError(f"formation.gain: the consensus gain must be > 0 (1/s), got {self.gain}")
+        if not (math.isfinite(self.max_speed) and self.max_speed > 0):
+            raise ParameterError(f"formation.max_speed must be > 0 (m/s), got {self.max_speed}")
 
     def init_state(self, eta0):
         """The reference positions r_i start at the vehicles' initial positions."""
         return jnp.asarray(np.asarray(eta0)[:, :3], dtype=jnp.float64)
 
     def _offsets_world(self, t):
-        return _rotate(jnp.asarray(self.offsets), self.frame.chi(t))
+        return to_inertial(jnp.asarray(self.offsets), self.frame.chi(t))
 
     def references(self, t, x, accel):
         del accel
         n = self.n_vehicles
         lap = jnp.asarray(graphs.laplacian([list(e) for e in self.edges], n), dtype=jnp.float64)
         b = jnp.zeros(n).at[jnp.array(self.informed)].set(1.0)
-        c, c_dot, c_ddot = _time_derivatives(self.frame.path.position, t)
-        o, o_dot, o_ddot = _time_derivatives(self._offsets_world, t)
-        psi, psi_dot, psi_ddot = _time_derivatives(self.frame.psi, t)
+        c, c_dot, c_ddot = time_jets(self.frame.path.position, t)
+        o, o_dot, o_ddot = time_jets(self._offsets_world, t)
+        psi, psi_dot, psi_ddot = time_jets(self.frame.psi, t)
         p = x["eta"][:, :3]
         p_dot = kinematics.eta_dot(x["eta"], x["nu"])[:, :3]
-        zeta, zeta_dot = p - o, p_dot - o_dot
+
+        def correction(zeta, centre):
+            u = -self.gain * (lap @ zeta + b[:, None] * (zeta - centre[None]))
+            # Smoothly bounded: |correction| < max_speed however far apart the vehicles start.
+            norm2 = jnp.sum(u * u, axis=-1, keepdims=True)
+            return u * self.max_speed / jnp.sqrt(self.max_speed**2 + norm2)
+
+        corr, corr_dot = jax.jvp(correction, (p - o, c), (p_dot - o_dot, c_dot))
         r = x["formation"]
-        r_dot = c_dot[None] + o_dot - self.gain * (lap @ zeta + b[:, None] * (zeta - c[None]))
-        r_ddot = c_ddot[None] + o_ddot - self.gain * (lap @ zeta_dot + b[:, None] * (zeta_dot - c_dot[None]))
+        r_dot = c_dot[None] + o_dot + corr
+        r_ddot = c_ddot[None] + o_ddot + corr_dot
         zeros = jnp.zeros((n, 2))
         ones = jnp.ones((n, 1))
         eta_r = jnp.concatenate([r, zeros, psi * ones], axis=-1)

@@ -39,6 +39,7 @@ import dataclasses
 import jax
 import jax.numpy as jnp
 
+from shoal.differentiation import time_jets
 from shoal.errors import ScenarioError, did_you_mean
 from shoal.paths._common import as_time
 from shoal.paths.circular import Circle, Helix
@@ -49,21 +50,10 @@ from shoal.paths.waypoints import Waypoints
 PATHS = {cls.name: cls for cls in (Circle, Helix, StraightLine, Lawnmower, Waypoints)}
 
 
-def _jets(fn, t):
-    """``(f, f', f'')`` of the scalar-time function ``fn`` at ``t``, by nested jvp."""
-    t = as_time(t)
-
-    def first(tt):
-        return jax.jvp(fn, (tt,), (jnp.ones_like(tt),))
-
-    (f, df), (_, ddf) = jax.jvp(first, (t,), (jnp.ones_like(t),))
-    return f, df, ddf
-
-
 def derivatives(path, t):
     """``(p, v, a)`` of ``path`` at time ``t`` (s): position (m), velocity (m/s) and
     acceleration (m/s^2), each ``(3,)``, exact (nested forward-mode AD of ``position``)."""
-    return _jets(path.position, t)
+    return time_jets(path.position, as_time(t))
 
 
 def tangent_heading(path, t, eps=1e-6):

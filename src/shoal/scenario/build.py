@@ -7,10 +7,13 @@ import dataclasses
 import numpy as np
 
 from shoal.control import AdaptiveController, AdaptiveGains
-from shoal.formation import ConcentricCircles
-from shoal.scenario.schema import Scenario
+from shoal.errors import ParameterError
+from shoal.formation import Consensus, LeaderFollower, PathFrame, VirtualStructure, graphs
+from shoal.formation.geometry import make_offsets
+from shoal.paths import make_path
+from shoal.scenario.schema import _as_python
 from shoal.sim.engine import SolverSettings
-from shoal.sim.system import ClosedLoop
+from shoal.sim.system import Avoidance, ClosedLoop
 from shoal.vehicles import get_model
 
 
@@ -22,20 +25,81 @@ class Built:
     x0: dict
     settings: SolverSettings
     names: tuple
+    pairs: tuple  # the (i, j) pairs the metrics report
 
 
-def _stacked_params(model, scenario: Scenario):
+def _stacked_params(model, scenario):
     base = scenario.model.model_dump()
-    per_vehicle = []
-    for v in scenario.vehicles:
-        over = {k: val for k, val in v.params.model_dump().items() if val is not None}
-        fields = {k: base[k] for k in ("mass", "linear_damping", "quadratic_damping")} | over
-        per_vehicle.append(model.Params(**fields))  # checks each vehicle's values
-    params = model.Params.stack(per_vehicle)
-    return params
+    fields = ("mass", "linear_damping", "quadratic_damping")
+    overrides = [v.params.model_dump() for v in scenario.vehicles] if scenario.vehicles else [{}] * scenario.n_vehicles
+    per_vehicle = [
+        model.Params(**{k: (o.get(k) if o.get(k) is not None else base[k]) for k in fields}) for o in overrides
+    ]
+    return model.Params.stack(per_vehicle)
 
 
-def build(scenario: Scenario) -> Built:
+def build_formation(scenario):
+    """The formation strategy of ``scenario`` (checks geometry, slots, leaders and graph)."""
+    f = scenario.formation
+    n = scenario.n_vehicles
+    path = make_path(scenario.path.type, **_as_python(scenario.path.model_extra or {}))
+    offsets = make_offsets(f.geometry, None if f.geometry in ("radial", "custom") else n, **f.geometry_params())
+    if len(offsets) != n:
+        raise ParameterError(
+            f"formation: geometry '{f.geometry}' has {len(offsets)} slots for {n} vehicles; give one slot per vehicle"
+        )
+    frame = PathFrame(path=path, heading=f.heading, heading_value=f.heading_value)
+    if f.strategy == "virtual_structure":
+        return VirtualStructure(frame=frame, offsets=offsets)
+    if f.strategy == "leader_follower":
+        leaders = tuple(None if (lead is None or lead < 0) else int(lead) for lead in f.leaders)
+        return LeaderFollower(frame=frame, offsets=offsets, leaders=leaders)
+    edges = graphs.edges_from(f.graph if isinstance(f.graph, str) else [list(e) for e in f.graph], n)
+    informed = tuple(f.informed) if f.informed is not None else (0,)
+    return Consensus(
+        frame=frame,
+        offsets=offsets,
+        edges=tuple(map(tuple, edges)),
+        informed=informed,
+        gain=f.gain if f.gain is not None else 0.2,
+        max_speed=f.max_speed if f.max_speed is not None else 1.0,
+    )
+
+
+def _metric_pairs(scenario, formation) -> tuple:
+    n = scenario.n_vehicles
+    spec = scenario.formation.pairs
+    if spec == "all":
+        return tuple((i, j) for i in range(n) for j in range(i + 1, n))
+    if spec == "edges":
+        return tuple(formation.neighbour_pairs())
+    pairs = tuple(tuple(int(v) for v in p) for p in spec)
+    for k, (i, j) in enumerate(pairs):
+        if not (0 <= i < n and 0 <= j < n) or i == j:
+            raise ParameterError(f"formation.pairs[{k}]: expected two different vehicles in 0..{n - 1}, got [{i}, {j}]")
+    return pairs
+
+
+def _initial_poses(scenario, formation) -> tuple[np.ndarray, np.ndarray]:
+    """(eta0, nu0), each (N, 6), from [[vehicles]] or the [fleet] generator."""
+    if scenario.vehicles is not None:
+        eta0 = np.array([v.eta0 for v in scenario.vehicles], dtype=float)
+        nu0 = np.array([v.nu0 for v in scenario.vehicles], dtype=float)
+        return eta0, nu0
+    fleet = scenario.fleet
+    rng = np.random.default_rng(fleet.seed)
+    plan = VirtualStructure(frame=formation.frame, offsets=formation.offsets)
+    eta0 = np.array(plan.pose(0.0), dtype=float)
+    if fleet.initial == "on_reference":
+        spread = fleet.position_spread
+        eta0[:, :3] += np.asarray(fleet.offset) + rng.uniform(-spread, spread, size=(fleet.count, 3))
+    else:
+        eta0[:, :3] = rng.uniform(fleet.low, fleet.high, size=(fleet.count, 3))
+    eta0[:, 5] += rng.uniform(-fleet.heading_spread, fleet.heading_spread, size=fleet.count)
+    return eta0, np.zeros_like(eta0)
+
+
+def build(scenario) -> Built:
     """Build the closed loop, the initial state and the solver settings of ``scenario``."""
     model = get_model(scenario.model.name, linear_damping_regressor=scenario.controller.linear_damping_regressor)
     params = _stacked_params(model, scenario)
@@ -43,26 +107,28 @@ def build(scenario: Scenario) -> Built:
     gains = AdaptiveGains(K_D=tuple(c.K_D), Lambda=tuple(c.Lambda), Gamma=tuple(c.Gamma)).checked(
         len(model.active_dofs), len(model.param_names)
     )
-    controller = AdaptiveController(model, gains)
-    f = scenario.formation
-    formation = ConcentricCircles(
-        radii=tuple(f.radii), omega=f.omega, depth=f.depth, heading=f.heading, centre=tuple(f.centre), phase=f.phase
+    formation = build_formation(scenario)
+    a = scenario.avoidance
+    avoidance = Avoidance(safety_radius=a.safety_radius, gain=a.gain) if a.enabled else None
+    system = ClosedLoop(
+        model=model,
+        params=params,
+        controller=AdaptiveController(model, gains),
+        formation=formation,
+        avoidance=avoidance,
     )
     true_alpha = np.asarray(model.true_alpha(params))
+    vehicles = scenario.vehicles or [None] * scenario.n_vehicles
     alpha0 = np.array(
         [
             np.asarray(v.alpha_hat0, dtype=float)
-            if v.alpha_hat0 is not None
+            if v is not None and v.alpha_hat0 is not None
             else c.initial_estimate_scale * true_alpha[i]
-            for i, v in enumerate(scenario.vehicles)
+            for i, v in enumerate(vehicles)
         ]
     )
-    system = ClosedLoop(model=model, params=params, controller=controller, formation=formation)
-    x0 = system.initial_state(
-        np.array([v.eta0 for v in scenario.vehicles], dtype=float),
-        np.array([v.nu0 for v in scenario.vehicles], dtype=float),
-        alpha0,
-    )
+    eta0, nu0 = _initial_poses(scenario, formation)
+    x0 = system.initial_state(eta0, nu0, alpha0)
     s = scenario.simulation
     settings = SolverSettings(
         duration=s.duration,
@@ -74,4 +140,13 @@ def build(scenario: Scenario) -> Built:
         max_steps=s.max_steps,
         divergence_bound=s.divergence_bound,
     )
-    return Built(system=system, x0=x0, settings=settings, names=tuple(v.name for v in scenario.vehicles))
+    return Built(
+        system=system,
+        x0=x0,
+        settings=settings,
+        names=tuple(scenario.vehicle_names),
+        pairs=_metric_pairs(scenario, formation),
+    )
+
+
+__all__ = ["Built", "build", "build_formation"]

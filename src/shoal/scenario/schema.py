@@ -90,16 +90,144 @@ class Controller(_Strict):
         return self
 
 
-class Formation(_Strict):
-    """[formation]: the paper's concentric circles (eq 33-34)."""
+_STRATEGY_KEYS = {
+    "virtual_structure": set(),
+    "leader_follower": {"leaders"},
+    "consensus": {"graph", "informed", "gain", "max_speed"},
+}
+_FORMATION_KEYS = {"strategy", "geometry", "heading", "heading_value", "pairs"} | set().union(*_STRATEGY_KEYS.values())
 
-    type: Literal["concentric_circles"] = Field("concentric_circles", description="formation")
-    radii: list[Positive] = Field([10.0, 20.0, 30.0], min_length=1, description="one circle radius per vehicle, m")
-    omega: Finite = Field(0.01, description="angular rate, rad/s")
-    depth: Finite = Field(10.0, description="z of the circles (NED, down positive), m")
-    heading: Finite = Field(math.pi / 3, description="fixed reference heading psi, rad")
-    centre: Annotated[list[Finite], Field(min_length=2, max_length=2)] = Field([0.0, 0.0], description="x, y, m")
-    phase: Finite = Field(0.0, description="angle offset, rad")
+
+class Path(BaseModel):
+    """[path]: the formation centre's path; ``type`` and that path's parameters.
+
+    Types and parameters (SI units) are those of :mod:`shoal.paths`: circle (radius,
+    omega, centre, depth, phase), helix (+ descent_rate), line (start, heading, speed,
+    descent_rate), lawnmower (origin, length, width, spacing, speed, depth, heading),
+    waypoints (points, speed).
+    """
+
+    model_config = ConfigDict(extra="allow", frozen=True)
+
+    type: str = Field("circle", description="circle | helix | line | lawnmower | waypoints")
+
+    @model_validator(mode="after")
+    def _builds(self):
+        from shoal.paths import make_path
+
+        make_path(self.type, **_as_python(self.model_extra or {}))
+        return self
+
+
+class Formation(BaseModel):
+    """[formation]: geometry (with its parameters as extra keys) and strategy."""
+
+    model_config = ConfigDict(extra="allow", frozen=True)
+
+    strategy: Literal["virtual_structure", "leader_follower", "consensus"] = Field(
+        "virtual_structure", description="virtual_structure | leader_follower | consensus"
+    )
+    geometry: str = Field(
+        "line_abreast", description="line_abreast | column | wedge | triangle | ring | radial | custom"
+    )
+    heading: Literal["fixed", "tangent"] = Field(
+        "tangent", description='vehicles\' reference heading: "fixed" (heading_value) or "tangent" (path course)'
+    )
+    heading_value: Finite = Field(0.0, description="fixed reference heading, rad")
+    pairs: Literal["edges", "all"] | list[Annotated[list[int], Field(min_length=2, max_length=2)]] = Field(
+        "edges",
+        description='pairs whose distance metrics report: "edges" (consecutive vehicles for virtual_structure, '
+        'leader links, graph edges), "all", or a list of [i, j]',
+    )
+    leaders: list[int] | None = Field(
+        None, description="leader_follower: leader of each vehicle, -1 = follows the path"
+    )
+    graph: str | list[Annotated[list[int], Field(min_length=2, max_length=2)]] | None = Field(
+        None, description="consensus: line | ring | star | complete, or a list of [i, j] edges"
+    )
+    informed: list[int] | None = Field(None, description="consensus: vehicles that know the virtual leader's position")
+    gain: Positive | None = Field(None, description="consensus gain, 1/s (default 0.2)")
+    max_speed: Positive | None = Field(None, description="consensus: bound on the correction speed, m/s (default 1)")
+
+    @model_validator(mode="after")
+    def _strategy_keys(self):
+        for strategy, keys in _STRATEGY_KEYS.items():
+            if strategy == self.strategy:
+                continue
+            for key in keys - _STRATEGY_KEYS[self.strategy]:
+                if getattr(self, key) is not None:
+                    raise ValueError(f"formation.{key} is used only by strategy '{strategy}', not '{self.strategy}'")
+        if self.strategy == "leader_follower" and self.leaders is None:
+            raise ValueError("formation.leaders is required by strategy 'leader_follower' (-1 for the path's root)")
+        if self.strategy == "consensus" and self.graph is None:
+            raise ValueError(
+                "formation.graph is required by strategy 'consensus' (line, ring, star, complete or edges)"
+            )
+        return self
+
+    def geometry_params(self) -> dict:
+        """The geometry's own parameters: every key that is not a formation key."""
+        return _as_python({k: v for k, v in (self.model_extra or {}).items() if k not in _FORMATION_KEYS})
+
+
+class Avoidance(_Strict):
+    """[avoidance]: smooth inter-vehicle repulsion below a safety radius."""
+
+    enabled: bool = Field(False, description="add the repulsive force to every vehicle's command")
+    safety_radius: Positive = Field(2.0, description="distance below which vehicles repel, m")
+    gain: Positive = Field(200.0, description="largest repulsive force (at zero distance), N")
+
+
+class Environment(_Strict):
+    """[environment]: currents, noise and communication (later versions); no keys yet."""
+
+
+class Outputs(_Strict):
+    """[outputs]: what `shoal run` writes besides result.nc, metrics.json and scenario.toml."""
+
+    figures: bool = Field(True, description="draw Figs 5-13 of the paper into figures/")
+
+
+class Fleet(_Strict):
+    """[fleet]: a generated fleet, instead of listing [[vehicles]]."""
+
+    count: int = Field(..., ge=1, description="number of vehicles")
+    name_prefix: str = Field("AUV", min_length=1, description="names are prefix1, prefix2, ...")
+    initial: Literal["on_reference", "uniform_box"] = Field(
+        "on_reference", description="start on the formation's reference at t = 0 (+ offset), or uniform in a box"
+    )
+    offset: Annotated[list[Finite], Field(min_length=3, max_length=3)] = Field(
+        [0.0, 0.0, 0.0], description="on_reference: position offset from the reference, m"
+    )
+    low: Annotated[list[Finite], Field(min_length=3, max_length=3)] | None = Field(
+        None, description="uniform_box: lower corner, m"
+    )
+    high: Annotated[list[Finite], Field(min_length=3, max_length=3)] | None = Field(
+        None, description="uniform_box: upper corner, m"
+    )
+    position_spread: NonNegative = Field(
+        0.0, description="on_reference: each coordinate also uniform within +- this, per vehicle, m"
+    )
+    heading_spread: NonNegative = Field(0.0, description="initial heading uniform within +- this of the reference, rad")
+    seed: int = Field(0, description="random seed of the generator")
+
+    @model_validator(mode="after")
+    def _box(self):
+        if self.initial == "uniform_box":
+            if self.low is None or self.high is None:
+                raise ValueError("fleet.low and fleet.high are required by initial = 'uniform_box'")
+            if any(lo > hi for lo, hi in zip(self.low, self.high, strict=True)):
+                raise ValueError(f"fleet.low {self.low} must be <= fleet.high {self.high} in every coordinate")
+        return self
+
+
+def _as_python(d: dict) -> dict:
+    """Lists of lists as tuples of tuples (paths hash their parameters)."""
+
+    def conv(v):
+        return tuple(conv(x) for x in v) if isinstance(v, list) else v
+
+    return {k: conv(v) for k, v in d.items()}
 
 
 class Vehicle(_Strict):
@@ -127,24 +255,41 @@ class Scenario(_Strict):
     simulation: Simulation = Field(default_factory=Simulation)
     model: ModelParams = Field(default_factory=ModelParams)
     controller: Controller = Field(default_factory=Controller)
+    path: Path = Field(default_factory=Path)
     formation: Formation = Field(default_factory=Formation)
-    vehicles: list[Vehicle] = Field(..., min_length=1)
+    avoidance: Avoidance = Field(default_factory=Avoidance)
+    environment: Environment = Field(default_factory=Environment)
+    outputs: Outputs = Field(default_factory=Outputs)
+    fleet: Fleet | None = Field(None, description="a generated fleet (instead of [[vehicles]])")
+    vehicles: list[Vehicle] | None = Field(None, min_length=1, description="the vehicles, one table each")
+
+    @property
+    def n_vehicles(self) -> int:
+        return self.fleet.count if self.fleet is not None else len(self.vehicles)
+
+    @property
+    def vehicle_names(self) -> list[str]:
+        if self.fleet is not None:
+            return [f"{self.fleet.name_prefix}{i + 1}" for i in range(self.fleet.count)]
+        return [v.name for v in self.vehicles]
 
     @model_validator(mode="after")
     def _consistent(self):
-        names = [v.name for v in self.vehicles]
+        if (self.fleet is None) == (self.vehicles is None):
+            raise ValueError(
+                "give either [[vehicles]] (one table per vehicle) or [fleet] (a generated fleet), not both"
+            )
+        names = self.vehicle_names
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
-            raise ValueError(f"duplicate vehicle names: {', '.join(dup)}")
-        if len(self.formation.radii) != len(self.vehicles):
-            raise ValueError(
-                f"formation.radii has {len(self.formation.radii)} slots for {len(self.vehicles)} vehicles; "
-                "give one radius per vehicle"
-            )
+            raise ValueError(f"vehicles: duplicate names {', '.join(dup)}")
         n_params = 12 if self.controller.linear_damping_regressor else 8
-        for i, v in enumerate(self.vehicles):
+        for i, v in enumerate(self.vehicles or []):
             if v.alpha_hat0 is not None and len(v.alpha_hat0) != n_params:
                 raise ValueError(
                     f"vehicles[{i}].alpha_hat0 has {len(v.alpha_hat0)} entries; the regressor has {n_params} parameters"
                 )
+        from shoal.scenario.build import build_formation
+
+        build_formation(self)  # geometry, slots, leaders, graph: checked before anything runs
         return self

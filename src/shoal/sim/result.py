@@ -19,7 +19,9 @@ control_effort (time, vehicle)           running integral of ||tau||^2 dt (N^2 s
                                          integrated with the state
 ==========  ===========================  ==========================================
 
-The resolved scenario travels with the file as the TOML text in the global attribute
+``formation_offset`` (vehicle, axis; m) holds each vehicle's slot in the path frame;
+``pair_i``, ``pair_j`` (pair) and ``desired_distance`` (pair, m) name the formation's edges
+(the pairs the metrics report) and their desired distances. The resolved scenario travels with the file as the TOML text in the global attribute
 ``scenario_toml``.
 """
 
@@ -108,6 +110,27 @@ def make_dataset(t, xs, outputs, *, names, param_names, attrs) -> xr.Dataset:
         attrs=dict(attrs),
     )
     return ds
+
+
+def add_formation(ds: xr.Dataset, pairs, offsets) -> None:
+    """Add the formation's geometry and the pairs the metrics report (in place).
+
+    ``formation_offset`` (vehicle, axis = along, cross, down; m, path frame) is each
+    vehicle's slot; coordinates ``pair_i``, ``pair_j`` (pair) name the formation's edges
+    and ``desired_distance`` (pair, m) is ``||o_i - o_j||`` for each.
+    """
+    offsets = np.asarray(offsets, dtype=float)
+    pairs = np.asarray(pairs, dtype=int).reshape(-1, 2)
+    ds["formation_offset"] = (
+        ("vehicle", "axis"),
+        offsets,
+        {"units": "m", "long_name": "formation slot in the path frame (along, cross-track to starboard, down)"},
+    )
+    ds.coords["axis"] = ("axis", np.array(["along", "cross", "down"]), {"units": "1"})
+    ds.coords["pair_i"] = ("pair", pairs[:, 0], {"units": "1", "long_name": "first vehicle of the pair"})
+    ds.coords["pair_j"] = ("pair", pairs[:, 1], {"units": "1", "long_name": "second vehicle of the pair"})
+    desired = np.linalg.norm(offsets[pairs[:, 0]] - offsets[pairs[:, 1]], axis=-1) if len(pairs) else np.zeros(0)
+    ds["desired_distance"] = (("pair",), desired, {"units": "m", "long_name": "desired distance of the pair"})
 
 
 def write_atomic(path: Path, write) -> None:
