@@ -71,14 +71,26 @@ def _summary(metrics: dict, out: Path) -> Table:
     table = Table(title=f"{metrics['scenario']}: results in {out}", show_lines=False)
     table.add_column("quantity")
     table.add_column("value", justify="right")
-    for name, v in metrics["vehicles"].items():
-        table.add_row(f"{name} final position error", f"{v['final_position_error_m']:.4g} m")
-    for pair, v in metrics["neighbour_pairs"].items():
+    if len(metrics["vehicles"]) <= 6:
+        for name, v in metrics["vehicles"].items():
+            table.add_row(f"{name} final position error", f"{v['final_position_error_m']:.4g} m")
+        for pair, v in metrics["neighbour_pairs"].items():
+            table.add_row(
+                f"{pair} final distance (desired {v['desired_distance_m']:.4g} m)", f"{v['final_distance_m']:.6g} m"
+            )
+    else:
         table.add_row(
-            f"{pair} final distance (desired {v['desired_distance_m']:.4g} m)", f"{v['final_distance_m']:.6g} m"
+            f"{len(metrics['vehicles'])} vehicles: largest final position error",
+            f"{metrics['tracking_error']['final_max_m']:.4g} m",
         )
     if "distance_difference" in metrics:
-        table.add_row("d12 - d23, final", f"{metrics['distance_difference']['final_m']:.3g} m")
+        table.add_row(
+            metrics["distance_difference"]["definition"].split(":")[0] + ", final",
+            f"{metrics['distance_difference']['final_m']:.3g} m",
+        )
+    edges = metrics["formation_error_edges"]
+    table.add_row(f"formation error over {edges['pairs']} edges: final max", f"{edges['final_max_m']:.4g} m")
+    table.add_row("minimum separation", f"{metrics['min_separation_m']:.4g} m")
     ts = metrics["settling_time_s"]
     table.add_row(
         f"settling time (all errors within {metrics['settling_tolerance_m']} m)",
@@ -98,7 +110,9 @@ def run(
     ] = None,
     duration: Annotated[Optional[float], typer.Option(help="Override simulation.duration (s).")] = None,
     dt: Annotated[Optional[float], typer.Option(help="Override simulation.dt (s).")] = None,
-    figures: Annotated[bool, typer.Option(help="Draw the paper's Figs 5-13 into OUT/figures.")] = True,
+    figures: Annotated[
+        bool, typer.Option(help="Draw the paper's Figs 5-13 into OUT/figures (unless outputs.figures = false).")
+    ] = True,
     progress: Annotated[bool, typer.Option(help="Show a progress bar while simulating.")] = True,
 ):
     """Simulate a scenario; write result.nc, metrics.json, scenario.toml and figures/ to OUT."""
@@ -112,7 +126,7 @@ def run(
         out_dir = _check_out_dir(out if out is not None else Path("runs") / sc.name)
         ds = _simulate(sc, progress)
         metrics = metrics_mod.compute(ds)
-        _write_outputs(sc, ds, metrics, out_dir, figures, to_toml(sc))
+        _write_outputs(sc, ds, metrics, out_dir, figures and sc.outputs.figures, to_toml(sc))
     except ShoalError as exc:
         _fail(str(exc))
     console.print(_summary(metrics, out_dir))
@@ -152,11 +166,15 @@ def _write_outputs(sc, ds, metrics, out_dir: Path, figures: bool, scenario_toml:
         (staging / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
         (staging / "scenario.toml").write_text(scenario_toml, encoding="utf-8")
         names = ["result.nc", "metrics.json", "scenario.toml"]
-        if figures:
+        if figures and ds.sizes["vehicle"] >= 2:
+            from shoal.metrics import edge_pairs
             from shoal.plots.paper import write_paper_figures
 
+            edges = edge_pairs(ds)
             (staging / "figures").mkdir()
-            write_paper_figures(ds, staging / "figures")
+            write_paper_figures(
+                ds, staging / "figures", pair_a=edges[0], pair_b=edges[1] if len(edges) > 1 else edges[0]
+            )
             names.append("figures")
         _publish(staging, out_dir, names)
     except OSError as exc:
@@ -187,6 +205,95 @@ def validate(scenario: Annotated[str, typer.Argument(help="A scenario file (.tom
     console.print(
         f"{scenario}: valid ({len(sc.vehicles)} vehicles, {sc.simulation.duration:g} s, {sc.simulation.solver})"
     )
+
+
+@app.command()
+def new(
+    name: Annotated[str, typer.Argument(help="Scenario name; writes NAME.toml (or --out FILE).")],
+    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="File to write (default: NAME.toml).")] = None,
+    force: Annotated[bool, typer.Option(help="Overwrite an existing file.")] = False,
+):
+    """Write a commented scenario template that documents every key, with units."""
+    from shoal.scenario.template import template_toml
+    from shoal.sim.result import write_atomic
+
+    path = out if out is not None else Path(f"{name}.toml")
+    try:
+        if path.exists() and not force:
+            raise OutputError(f"{path} already exists; choose another name or pass --force")
+        text = template_toml(name)
+        write_atomic(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+    except OSError as exc:
+        _fail(f"cannot write {path}: {exc.strerror or exc}")
+    except ShoalError as exc:
+        _fail(str(exc))
+    console.print(f"wrote {path}: edit it, then `shoal validate {path}` and `shoal run {path} --out runs/{name}`")
+
+
+@app.command()
+def compare(
+    scenarios: Annotated[list[str], typer.Argument(help="Scenario names or .toml files to compare.")],
+    strategy: Annotated[
+        Optional[list[str]],
+        typer.Option("--strategy", "-s", help="Run each scenario under this formation strategy (repeatable)."),
+    ] = None,
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")] = Path("runs/compare"),
+    duration: Annotated[Optional[float], typer.Option(help="Override simulation.duration (s) of every run.")] = None,
+    dt: Annotated[Optional[float], typer.Option(help="Override simulation.dt (s) of every run.")] = None,
+):
+    """Run several scenarios (or one under several strategies) and compare their metrics.
+
+    Prints the metrics side by side and writes OUT/compare.csv, OUT/compare.md,
+    OUT/compare.png (trajectories and formation error overlaid) and each run's
+    result.nc, metrics.json and scenario.toml under OUT/<run label>/.
+    """
+    from shoal import compare as cmp
+    from shoal import metrics as metrics_mod
+    from shoal.scenario import load, to_toml, with_overrides
+
+    try:
+        variants = []
+        for name in scenarios:
+            sc = load(name)
+            if duration is not None or dt is not None:
+                sc = with_overrides(sc, duration=duration, dt=dt)
+            variants += [cmp.with_strategy(sc, s) for s in strategy] if strategy else [sc]
+        labels = [v.name for v in variants]
+        dup = sorted({lab for lab in labels if labels.count(lab) > 1})
+        if dup:
+            raise OutputError(f"two runs would share the label {dup[0]}; compare different scenarios or strategies")
+        out_dir = _check_out_dir(out)
+        results, all_metrics = [], []
+        for sc in variants:
+            ds = _simulate(sc, True)
+            m = metrics_mod.compute(ds)
+            (out_dir / sc.name).mkdir(exist_ok=True)
+            _write_outputs(sc, ds, m, out_dir / sc.name, False, to_toml(sc))
+            results.append(ds)
+            all_metrics.append(m)
+        rows = cmp.table_rows(labels, all_metrics)
+        _write_comparison(out_dir, rows, results, labels)
+    except ShoalError as exc:
+        _fail(str(exc))
+    table = Table(title=f"comparison: results in {out_dir}")
+    for k, head in enumerate(rows[0]):
+        table.add_column(head, justify="left" if k == 0 else "right")
+    for row in rows[1:]:
+        table.add_row(*row)
+    console.print(table)
+
+
+def _write_comparison(out_dir: Path, rows, results, labels) -> None:
+    from shoal import compare as cmp
+    from shoal.plots.compare import write_overlay
+    from shoal.sim.result import write_atomic
+
+    try:
+        write_atomic(out_dir / "compare.csv", lambda p: p.write_text(cmp.to_csv(rows), encoding="utf-8"))
+        write_atomic(out_dir / "compare.md", lambda p: p.write_text(cmp.to_markdown(rows), encoding="utf-8"))
+        write_overlay(results, labels, out_dir / "compare.png")
+    except OSError as exc:
+        raise OutputError(f"cannot write the comparison to {out_dir}: {exc.strerror or exc}") from None
 
 
 def main():  # pragma: no cover - the console-script entry point

@@ -16,10 +16,11 @@ fig10_forces.png               one vehicle: commanded X, Y, Z (N) and yaw moment
 fig11_distance_12.png          distance between the vehicles of ``pair_a`` (m), actual and desired
 fig12_distance_23.png          the same for ``pair_b``
 fig13_distance_error.png       d(pair_a) - d(pair_b) (m) with the zero line (and the desired difference
-                               from ``eta_ref`` where that is not zero)
+                               where that is not zero)
 =============================  ==========================================================================
 
-Distances are Euclidean over the position x, y, z only; the desired one is taken from ``eta_ref``.
+Distances are Euclidean over the position x, y, z only; the desired one is the formation
+geometry's (:func:`shoal.metrics.distances`).
 "Reference" velocities are the Result's ``nu_ref`` (the reference trajectory's body velocity).
 
 The time-series figures (6-13) have two columns: the first :data:`TRANSIENT_S` seconds on the left,
@@ -107,8 +108,8 @@ def write_paper_figures(ds, folder, *, vehicle=0, pair_a=(0, 1), pair_b=(1, 2)) 
     tau = _dofs(ds, "tau", vehicle)
     (a1, a2), (b1, b2) = ((_name(ds, p[0]), _name(ds, p[1])) for p in (pair_a, pair_b))
     label_a, label_b = f"d({a1}-{a2})", f"d({b1}-{b2})"
-    d_a, d_a_ref = _distance(ds, "eta", pair_a), _distance(ds, "eta_ref", pair_a)
-    d_b, d_b_ref = _distance(ds, "eta", pair_b), _distance(ds, "eta_ref", pair_b)
+    d_a, d_a_ref = _distance(ds, pair_a)
+    d_b, d_b_ref = _distance(ds, pair_b)
 
     deg = np.degrees
     psi_err = deg(_wrap(eta["psi"] - eta_ref["psi"]))
@@ -178,9 +179,12 @@ def _positions(ds, var, vehicle) -> np.ndarray:
     return np.asarray(ds[var].sel(vehicle=vehicle, eta_dof=["x", "y", "z"]).values, dtype=float)
 
 
-def _distance(ds, var, pair) -> np.ndarray:
-    """Euclidean distance (m) between the positions of the two vehicles of ``pair``."""
-    return np.linalg.norm(_positions(ds, var, pair[0]) - _positions(ds, var, pair[1]), axis=-1)
+def _distance(ds, pair) -> tuple[np.ndarray, np.ndarray]:
+    """Actual and desired distance (m) of ``pair`` (:func:`shoal.metrics.distances`)."""
+    from shoal.metrics import distances
+
+    actual, desired = distances(ds, [(int(pair[0]), int(pair[1]))])
+    return actual[:, 0], desired[:, 0]
 
 
 def _wrap(angle: np.ndarray) -> np.ndarray:
@@ -203,7 +207,7 @@ def _distance_error(ylabel: str, error: np.ndarray, desired: np.ndarray) -> _Row
     (pairs that are not equally spaced in ``eta_ref``)."""
     row = _error(ylabel, error)
     if np.max(np.abs(desired), initial=0.0) > 1e-9:
-        row = _Row(ylabel, row.curves + (_Curve(desired, "desired (eta_ref)", _DESIRED),))
+        row = _Row(ylabel, row.curves + (_Curve(desired, "desired", _DESIRED),))
     return row
 
 
