@@ -185,7 +185,7 @@ def test_lawnmower_legs_are_spacing_apart_span_length_and_join_smoothly():
     np.testing.assert_allclose(a_end, 0.0, atol=1e-12)
 
 
-def test_waypoints_pass_through_points_at_knots_rest_at_ends_and_are_c2():
+def test_waypoints_pass_through_points_at_knots_and_are_c2_and_never_at_rest():
     path = SAMPLES["waypoints"][0]
     knots = np.asarray(path.knot_times)
     pts = np.asarray(path.points)
@@ -194,8 +194,9 @@ def test_waypoints_pass_through_points_at_knots_rest_at_ends_and_are_c2():
     assert path.duration == knots[-1]
     p, v, _ = at(path, knots)
     np.testing.assert_allclose(p, pts, atol=1e-9)
-    np.testing.assert_allclose(v[[0, -1]], 0.0, atol=1e-9)
-    assert np.all(np.linalg.norm(v[1:-1], axis=1) > 0.1)  # moving through the inner points
+    _, _, a_ends = at(path, knots[[0, -1]])
+    np.testing.assert_allclose(a_ends, 0.0, atol=1e-9)  # the natural end condition
+    assert np.all(np.linalg.norm(v, axis=1) > 0.1)  # moving through every point, the ends included
     inner = knots[1:-1]
     p_lo, v_lo, a_lo = at(path, inner - 1e-7)
     p_hi, v_hi, a_hi = at(path, inner + 1e-7)
@@ -203,10 +204,12 @@ def test_waypoints_pass_through_points_at_knots_rest_at_ends_and_are_c2():
     np.testing.assert_allclose(v_lo, v_hi, atol=1e-7)
     np.testing.assert_allclose(a_lo, a_hi, atol=1e-7)
     assert np.linalg.norm(a_lo, axis=1).min() > 1e-3  # non-trivial accelerations are matched
-    # holds the first point before t = 0 and the last after the end, at rest
-    p_out, v_out, a_out = at(path, [-5.0, -0.5, path.duration + 0.5, path.duration + 10.0])
-    np.testing.assert_allclose(p_out, pts[[0, 0, -1, -1]], atol=1e-9)
-    np.testing.assert_allclose(v_out, 0.0, atol=1e-12)
+    # straight on at the end velocities before t = 0 and after the end
+    tau = np.array([5.0, 0.5])
+    p_out, v_out, a_out = at(path, np.concatenate([-tau, path.duration + tau]))
+    np.testing.assert_allclose(p_out[:2], pts[0] - tau[:, None] * v[0], atol=1e-9)
+    np.testing.assert_allclose(p_out[2:], pts[-1] + tau[:, None] * v[-1], atol=1e-9)
+    np.testing.assert_allclose(v_out, v[[0, 0, -1, -1]], atol=1e-9)
     np.testing.assert_allclose(a_out, 0.0, atol=1e-12)
 
 
@@ -246,9 +249,9 @@ def test_tangent_heading_rates_turns_and_rest():
     np.testing.assert_allclose(_wrapped(psi[n : 2 * n] - psi[2 * n :]) / (2 * H), psi_dot[:n], rtol=1e-6, atol=1e-9)
     np.testing.assert_allclose((psi_dot[n : 2 * n] - psi_dot[2 * n :]) / (2 * H), psi_ddot[:n], rtol=1e-6, atol=1e-9)
     assert np.abs(psi_ddot[:n]).max() > 1e-5
-    # at rest (before the start, at the start) the guarded values stay finite and small
-    rest = np.asarray(heading(np.array([-5.0, 0.0, path.duration, path.duration + 1.0])))
-    assert np.all(np.isfinite(rest)) and np.abs(rest[1:]).max() < 1e-2
+    # at rest the guarded values stay finite: a line at (numerically) zero speed
+    still = StraightLine(speed=1e-300)
+    assert np.all(np.isfinite(np.asarray(tangent_heading(still, 3.0))))
 
 
 BAD = [

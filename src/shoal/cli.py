@@ -203,7 +203,7 @@ def validate(scenario: Annotated[str, typer.Argument(help="A scenario file (.tom
     except ShoalError as exc:
         _fail(str(exc))
     console.print(
-        f"{scenario}: valid ({len(sc.vehicles)} vehicles, {sc.simulation.duration:g} s, {sc.simulation.solver})"
+        f"{scenario}: valid ({sc.n_vehicles} vehicles, {sc.formation.strategy}, {sc.path.type}, {sc.simulation.duration:g} s, {sc.simulation.solver})"
     )
 
 

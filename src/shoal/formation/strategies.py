@@ -48,7 +48,6 @@ from shoal.differentiation import time_jets
 from shoal.errors import ParameterError, did_you_mean
 from shoal.formation import graphs
 from shoal.formation.geometry import to_inertial
-from shoal.paths import tangent_heading
 
 HEADING_MODES = ("fixed", "tangent")
 
@@ -78,9 +77,14 @@ class PathFrame:
             raise ParameterError(f"heading_value must be finite, got {self.heading_value}")
 
     def chi(self, t):
-        """The path's course at ``t`` (rad): the frame the offsets turn with
-        (:func:`shoal.paths.tangent_heading`; 0 where the path is at rest)."""
-        return tangent_heading(self.path, t)[0]
+        """The path's course at ``t`` (rad): the frame the offsets turn with.
+
+        atan2 of the horizontal velocity; where the path is (nearly) at rest, below
+        1e-9 m/s, it is 0 with zero derivatives instead of NaN.
+        """
+        v = jax.jvp(self.path.position, (t,), (jnp.ones_like(t),))[1]
+        moving = v[0] ** 2 + v[1] ** 2 > 1e-18
+        return jnp.arctan2(jnp.where(moving, v[1], 0.0), jnp.where(moving, v[0], 1.0))
 
     def psi(self, t):
         return self.chi(t) if self.heading == "tangent" else jnp.asarray(self.heading_value, dtype=jnp.float64) + 0 * t

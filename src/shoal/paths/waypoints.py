@@ -1,4 +1,4 @@
-"""A smooth path through waypoints: a clamped cubic spline in time."""
+"""A smooth path through waypoints: a natural cubic spline in time, never at rest."""
 
 from __future__ import annotations
 
@@ -14,17 +14,19 @@ from shoal.paths._common import as_time, validate
 
 @dataclasses.dataclass(frozen=True)
 class Waypoints:
-    """C2 cubic spline through waypoints, at rest at both ends.
+    """C2 cubic spline through waypoints, moving through both ends.
 
     Knot times t_0 = 0, t_i = t_{i-1} + |P_i - P_{i-1}| / speed (cumulative chord
-    length over speed). Each coordinate is the clamped cubic spline through
-    (t_i, P_i) (zero velocity at t_0 and t_last): on [t_i, t_{i+1}]
+    length over speed). Each coordinate is the natural cubic spline through
+    (t_i, P_i) (zero acceleration at t_0 and t_last): on [t_i, t_{i+1}]
 
         p(t) = c3_i (t - t_i)^3 + c2_i (t - t_i)^2 + c1_i (t - t_i) + c0_i,
 
-    continuous with its first two derivatives at the knots. Before t = 0 it holds the
-    first point, after :attr:`duration` = t_last the last. The mean speed over the
-    path is ``speed``; the instantaneous speed varies (it is 0 at the ends).
+    continuous with its first two derivatives at the knots. Before t = 0 and after
+    :attr:`duration` = t_last it continues in a straight line at its end velocity, which
+    keeps it C2 there too (the natural end condition). The path is never at rest, so a
+    formation turning with its tangent always has a direction. The mean speed between
+    the first and last point is close to ``speed``; the instantaneous speed varies.
 
     Attributes:
         points: waypoints (x, y, z) in m, at least 2, no two consecutive equal.
@@ -53,7 +55,7 @@ class Waypoints:
         knots = np.concatenate([[0.0], np.cumsum(chords)]) / self.speed
         object.__setattr__(self, "points", tuple(tuple(float(x) for x in p) for p in pts))
         object.__setattr__(self, "_knots", knots)
-        object.__setattr__(self, "_coeffs", CubicSpline(knots, pts, axis=0, bc_type="clamped").c)
+        object.__setattr__(self, "_coeffs", CubicSpline(knots, pts, axis=0, bc_type="natural").c)
 
     @property
     def knot_times(self) -> tuple:
@@ -69,8 +71,11 @@ class Waypoints:
         """(x, y, z) in m at time ``t`` (s)."""
         t = as_time(t)
         knots = jnp.asarray(self._knots)
-        tc = jnp.where(t < 0, 0.0, jnp.where(t > knots[-1], knots[-1], t))
+        tc = jnp.clip(t, 0.0, knots[-1])
         i = jnp.clip(jnp.searchsorted(knots, tc, side="right") - 1, 0, len(self._knots) - 2)
         c = jnp.asarray(self._coeffs)[:, i]
         dt = tc - knots[i]
-        return ((c[0] * dt + c[1]) * dt + c[2]) * dt + c[3]
+        p = ((c[0] * dt + c[1]) * dt + c[2]) * dt + c[3]
+        v = (3.0 * c[0] * dt + 2.0 * c[1]) * dt + c[2]
+        # Outside [0, duration]: straight on at the end velocity (t - tc is 0 inside).
+        return p + v * (t - tc)
