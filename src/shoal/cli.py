@@ -89,8 +89,10 @@ def _summary(metrics: dict, out: Path) -> Table:
             f"{metrics['distance_difference']['final_m']:.3g} m",
         )
     edges = metrics["formation_error_edges"]
-    table.add_row(f"formation error over {edges['pairs']} edges: final max", f"{edges['final_max_m']:.4g} m")
-    table.add_row("minimum separation", f"{metrics['min_separation_m']:.4g} m")
+    if edges is not None:
+        table.add_row(f"formation error over {edges['pairs']} edges: final max", f"{edges['final_max_m']:.4g} m")
+    if metrics["min_separation_m"] is not None:
+        table.add_row("minimum separation", f"{metrics['min_separation_m']:.4g} m")
     ts = metrics["settling_time_s"]
     table.add_row(
         f"settling time (all errors within {metrics['settling_tolerance_m']} m)",

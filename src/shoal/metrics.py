@@ -73,10 +73,10 @@ def formation_error(ds: xr.Dataset, pairs=None) -> tuple[np.ndarray, np.ndarray]
     return np.sqrt(np.mean(err**2, axis=1)), np.max(err, axis=1)
 
 
-def min_separation(ds: xr.Dataset) -> float:
-    """Smallest distance between any two vehicles over the run (m); inf for one vehicle."""
+def min_separation(ds: xr.Dataset) -> float | None:
+    """Smallest distance between any two vehicles over the run (m); None for one vehicle."""
     actual, _ = distances(ds, all_pairs(ds))
-    return float(np.min(actual)) if actual.size else float("inf")
+    return float(np.min(actual)) if actual.size else None
 
 
 def settling_index(ok: np.ndarray) -> int | None:
@@ -100,7 +100,9 @@ def control_effort(ds: xr.Dataset) -> np.ndarray:
     return e[-1] - e[0]
 
 
-def _formation_summary(ds, pairs, after) -> dict:
+def _formation_summary(ds, pairs, after) -> dict | None:
+    if not pairs:
+        return None
     rms, worst = formation_error(ds, pairs)
     return {
         "pairs": len(pairs),
