@@ -9,11 +9,6 @@ import jax.numpy as jnp
 from shoal.paths._common import as_time, validate
 
 
-def _circle_xy(radius, omega, centre, phase, t):
-    angle = omega * t + phase
-    return centre[0] + radius * jnp.sin(angle), centre[1] + radius * jnp.cos(angle)
-
-
 @dataclasses.dataclass(frozen=True)
 class Circle:
     """Horizontal circle at constant depth (eq 33-34 of Subudhi & Sahu, ACODS-2012).
@@ -50,51 +45,36 @@ class Circle:
             phase=("rad", "finite"),
         )
 
+    def _z(self, t):
+        return self.depth + 0 * t
+
     def position(self, t):
         """(x, y, z) in m at time ``t`` (s)."""
         t = as_time(t)
-        x, y = _circle_xy(self.radius, self.omega, self.centre, self.phase, t)
-        return jnp.stack([x, y, self.depth + 0 * t])
+        angle = self.omega * t + self.phase
+        x = self.centre[0] + self.radius * jnp.sin(angle)
+        y = self.centre[1] + self.radius * jnp.cos(angle)
+        return jnp.stack([x, y, self._z(t)])
 
 
 @dataclasses.dataclass(frozen=True)
-class Helix:
+class Helix(Circle):
     """The circle of :class:`Circle` with a constant vertical rate.
 
         x = c_x + R sin(omega t + phase),  y = c_y + R cos(omega t + phase),
         z = depth + descent_rate t
 
-    Attributes:
-        radius: R in m (> 0).
-        omega: angular rate in rad/s.
-        centre: (c_x, c_y) in m.
-        depth: z at t = 0 in m (NED, positive down).
+    Attributes: those of :class:`Circle` (``depth`` is z at t = 0), and
         descent_rate: dz/dt in m/s (positive = going deeper).
-        phase: angle offset in rad.
     """
 
-    radius: float = 20.0
-    omega: float = 0.01
-    centre: tuple = (0.0, 0.0)
-    depth: float = 10.0
     descent_rate: float = 0.05
-    phase: float = 0.0
 
     name = "helix"
 
     def __post_init__(self):
-        validate(
-            self,
-            radius=("m", "positive"),
-            omega=("rad/s", "finite"),
-            centre=("m", 2),
-            depth=("m", "finite"),
-            descent_rate=("m/s", "finite"),
-            phase=("rad", "finite"),
-        )
+        super().__post_init__()
+        validate(self, descent_rate=("m/s", "finite"))
 
-    def position(self, t):
-        """(x, y, z) in m at time ``t`` (s)."""
-        t = as_time(t)
-        x, y = _circle_xy(self.radius, self.omega, self.centre, self.phase, t)
-        return jnp.stack([x, y, self.depth + self.descent_rate * t])
+    def _z(self, t):
+        return self.depth + self.descent_rate * t
