@@ -241,7 +241,7 @@ GEOMETRIES = {
 _DATA_KEY = {"radial": "radii", "custom": "offsets"}
 
 
-def make_offsets(name, n=None, **kwargs) -> np.ndarray:
+def make_offsets(name, n=None, /, **kwargs) -> np.ndarray:
     """Offsets ``(N, 3)`` (m, {P}) of geometry ``name`` for ``n`` vehicles.
 
     ``kwargs`` are the geometry's keyword parameters. ``radial`` and ``custom`` take
@@ -251,7 +251,7 @@ def make_offsets(name, n=None, **kwargs) -> np.ndarray:
     """
     if name not in GEOMETRIES:
         raise ScenarioError(
-            f"unknown formation geometry '{name}'{did_you_mean(name, GEOMETRIES)}; "
+            f"unknown formation geometry {name!r}{did_you_mean(name, GEOMETRIES)}; "
             f"known geometries: {', '.join(GEOMETRIES)}"
         )
     func = GEOMETRIES[name]

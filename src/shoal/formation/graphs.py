@@ -73,7 +73,7 @@ def edges_from(spec, n) -> list:
     if isinstance(spec, str):
         if spec not in TOPOLOGIES:
             raise ScenarioError(
-                f"unknown communication graph '{spec}'{did_you_mean(spec, TOPOLOGIES)}; "
+                f"unknown communication graph {spec!r}{did_you_mean(spec, TOPOLOGIES)}; "
                 f"known graphs: {', '.join(TOPOLOGIES)}, or a list of [i, j] edges"
             )
         return TOPOLOGIES[spec](n)

@@ -83,11 +83,11 @@ def tangent_heading(path, t, eps=1e-6):
     return jnp.arctan2(v[1], v[0]), psi_dot, psi_ddot
 
 
-def make_path(name, **kwargs):
+def make_path(name, /, **kwargs):
     """The path registered as ``name`` built from ``kwargs``; :class:`ScenarioError`
     for an unknown name or parameter (bad values raise ``ParameterError``)."""
     if name not in PATHS:
-        raise ScenarioError(f"unknown path '{name}'{did_you_mean(name, PATHS)}; choose one of {', '.join(PATHS)}")
+        raise ScenarioError(f"unknown path {name!r}{did_you_mean(name, PATHS)}; choose one of {', '.join(PATHS)}")
     cls = PATHS[name]
     allowed = [f.name for f in dataclasses.fields(cls) if f.init]
     for key in kwargs:

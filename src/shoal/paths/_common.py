@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 
 import jax.numpy as jnp
 import numpy as np
@@ -21,22 +22,25 @@ def validate(obj, **specs) -> None:
     for key, (unit, kind) in specs.items():
         value = getattr(obj, key)
         if isinstance(kind, int):
+            items = value if isinstance(value, (list, tuple)) else [value]
             try:
-                arr = np.asarray(value, dtype=float)
+                arr = np.asarray(value, dtype=float) if all(_is_number(x) for x in items) else np.full(0, np.nan)
             except (TypeError, ValueError):
                 arr = np.full(0, np.nan)
             if arr.shape != (kind,) or not np.all(np.isfinite(arr)):
                 raise ParameterError(f"path.{key}: expected {kind} finite numbers ({unit}), got {value!r}")
             checked = tuple(float(x) for x in arr)
         else:
-            try:
-                checked = float(value)
-            except (TypeError, ValueError):
-                checked = math.nan
+            checked = float(value) if _is_number(value) else math.nan
             if not math.isfinite(checked) or (kind == "positive" and checked <= 0):
                 need = "a finite number > 0" if kind == "positive" else "a finite number"
                 raise ParameterError(f"path.{key}: must be {need} ({unit}), got {value!r}")
         object.__setattr__(obj, key, checked)
+
+
+def _is_number(value) -> bool:
+    """A real number given as such: not a bool, not a string."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
 def as_time(t):

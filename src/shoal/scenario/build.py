@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 import dataclasses
+import inspect
+import re
 
 import numpy as np
 
 from shoal.control import AdaptiveController, AdaptiveGains
-from shoal.errors import ParameterError
+from shoal.errors import ParameterError, ScenarioError, did_you_mean
 from shoal.formation import Consensus, LeaderFollower, PathFrame, VirtualStructure, graphs
-from shoal.formation.geometry import make_offsets
-from shoal.paths import make_path
+from shoal.formation.geometry import GEOMETRIES, make_offsets
+from shoal.paths import PATHS, make_path
 from shoal.scenario.schema import _as_python
 from shoal.sim.engine import SolverSettings
 from shoal.sim.system import Avoidance, ClosedLoop
@@ -38,12 +40,71 @@ def _stacked_params(model, scenario):
     return model.Params.stack(per_vehicle)
 
 
+def _keyed(prefix: str, strip: str = ""):
+    """Re-raise a component's error with the scenario key path ``prefix`` in front."""
+    import contextlib
+
+    @contextlib.contextmanager
+    def ctx():
+        try:
+            yield
+        except (ParameterError, ScenarioError) as exc:
+            msg = str(exc)
+            if strip and msg.startswith(strip + ".") or msg.startswith(strip + "["):
+                msg = msg[len(strip) :]
+            if msg.startswith((".", "[")):
+                keyed = prefix + msg
+            elif msg.startswith(prefix + " ") or msg.startswith(prefix + ":"):
+                keyed = msg
+            elif re.match(r"[A-Za-z_]\w*[.\[:]", msg):
+                keyed = f"{prefix}.{msg}"
+            else:
+                keyed = f"{prefix}: {msg}"
+            raise type(exc)(keyed) from None
+
+    return ctx()
+
+
+def build_path(table):
+    """The path of a [path] table; errors name ``path.<key>``."""
+    if table.type not in PATHS:
+        raise ScenarioError(
+            f"path.type: {table.type!r} is unknown{did_you_mean(table.type, PATHS)}; known paths: {', '.join(PATHS)}"
+        )
+    params = _as_python(table.model_extra or {})
+    allowed = [f.name for f in dataclasses.fields(PATHS[table.type]) if f.init]
+    for key in params:
+        if key not in allowed:
+            raise ScenarioError(
+                f"path.{key}: unknown key for path '{table.type}'{did_you_mean(key, allowed)}; "
+                f"its parameters: {', '.join(allowed)}"
+            )
+    with _keyed("path", strip="path"):
+        return make_path(table.type, **params)
+
+
 def build_formation(scenario):
-    """The formation strategy of ``scenario`` (checks geometry, slots, leaders and graph)."""
+    """The formation strategy of ``scenario`` (checks geometry, slots, leaders and graph).
+
+    Errors name the scenario key (``formation.spacing``, ``formation.graph`` ...).
+    """
     f = scenario.formation
     n = scenario.n_vehicles
-    path = make_path(scenario.path.type, **_as_python(scenario.path.model_extra or {}))
-    offsets = make_offsets(f.geometry, None if f.geometry in ("radial", "custom") else n, **f.geometry_params())
+    path = build_path(scenario.path)
+    if f.geometry not in GEOMETRIES:
+        raise ScenarioError(
+            f"formation.geometry: {f.geometry!r} is unknown{did_you_mean(f.geometry, GEOMETRIES)}; "
+            f"known geometries: {', '.join(GEOMETRIES)}"
+        )
+    allowed = [p for p in inspect.signature(GEOMETRIES[f.geometry]).parameters if p != "n"]
+    for key in f.geometry_params():
+        if key not in allowed:
+            raise ScenarioError(
+                f"formation.{key}: unknown key for geometry '{f.geometry}'{did_you_mean(key, allowed)}; "
+                f"its parameters: {', '.join(allowed) or 'none'}"
+            )
+    with _keyed("formation", strip=f"{f.geometry}"):
+        offsets = make_offsets(f.geometry, None if f.geometry in ("radial", "custom") else n, **f.geometry_params())
     if len(offsets) != n:
         raise ParameterError(
             f"formation: geometry '{f.geometry}' has {len(offsets)} slots for {n} vehicles; give one slot per vehicle"
@@ -53,20 +114,25 @@ def build_formation(scenario):
         return VirtualStructure(frame=frame, offsets=offsets)
     if f.strategy == "leader_follower":
         leaders = tuple(None if (lead is None or lead < 0) else int(lead) for lead in f.leaders)
-        return LeaderFollower(frame=frame, offsets=offsets, leaders=leaders)
-    edges = graphs.edges_from(f.graph if isinstance(f.graph, str) else [list(e) for e in f.graph], n)
+        with _keyed("formation"):
+            return LeaderFollower(frame=frame, offsets=offsets, leaders=leaders)
+    with _keyed("formation.graph", strip="graph.edges"):
+        edges = graphs.edges_from(f.graph if isinstance(f.graph, str) else [list(e) for e in f.graph], n)
+        graphs.require_connected(edges, n)
     informed = tuple(f.informed) if f.informed is not None else (0,)
-    return Consensus(
-        frame=frame,
-        offsets=offsets,
-        edges=tuple(map(tuple, edges)),
-        informed=informed,
-        gain=f.gain if f.gain is not None else 0.2,
-        max_speed=f.max_speed if f.max_speed is not None else 1.0,
-    )
+    with _keyed("formation"):
+        return Consensus(
+            frame=frame,
+            offsets=offsets,
+            edges=tuple(map(tuple, edges)),
+            informed=informed,
+            gain=f.gain if f.gain is not None else 0.2,
+            max_speed=f.max_speed if f.max_speed is not None else 1.0,
+        )
 
 
-def _metric_pairs(scenario, formation) -> tuple:
+def metric_pairs(scenario, formation) -> tuple:
+    """The (i, j) pairs the metrics report: formation.pairs resolved against the strategy."""
     n = scenario.n_vehicles
     spec = scenario.formation.pairs
     if spec == "all":
@@ -145,7 +211,7 @@ def build(scenario) -> Built:
         x0=x0,
         settings=settings,
         names=tuple(scenario.vehicle_names),
-        pairs=_metric_pairs(scenario, formation),
+        pairs=metric_pairs(scenario, formation),
     )
 
 

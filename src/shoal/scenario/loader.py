@@ -21,9 +21,19 @@ def builtin_names() -> list[str]:
     return sorted(p.name[: -len(".toml")] for p in files if p.name.endswith(".toml"))
 
 
+_UNION_TAGS = {"str", "int", "float", "bool", "list", "dict", "none"}
+
+
+def _is_union_tag(part) -> bool:
+    """pydantic's names for the branches of a union (``literal['a','b']``, ``str``): not keys."""
+    return isinstance(part, str) and ("[" in part or part in _UNION_TAGS or part.startswith("function-"))
+
+
 def _loc_str(loc) -> str:
     out = ""
     for part in loc:
+        if _is_union_tag(part):
+            continue
         if isinstance(part, int):
             out += f"[{part}]"
         else:
@@ -61,6 +71,8 @@ def _format_error(err: dict) -> str:
     if kind == "extra_forbidden":
         model = _model_at(loc)
         allowed = list(model.model_fields) if model else []
+        if not allowed:
+            return f"{where}: unknown key; [{'.'.join(str(p) for p in loc[:-1])}] takes no keys yet"
         hint = did_you_mean(loc[-1], allowed) if loc else ""
         return f"{where}: unknown key{hint}; allowed keys here: {', '.join(allowed)}"
     if kind == "missing":
@@ -71,7 +83,9 @@ def _format_error(err: dict) -> str:
     if kind.startswith("literal_error") and loc:
         expected = err.get("ctx", {}).get("expected", "")
         choices = [c.strip().strip("'") for c in expected.replace(" or ", ",").split(",") if c.strip()]
-        return f"{where}: '{got}' is not allowed{did_you_mean(got, choices)}; expected {expected}"
+        return f"{where}: {got!r} is not allowed{did_you_mean(got, choices)}; expected {expected}"
+    if kind == "value_error" and (where == "(top level)" or msg.startswith((where + ".", where + ":"))):
+        return msg
     if isinstance(got, dict) or where == "(top level)" or kind == "value_error":
         return f"{where}: {msg}"
     return f"{where}: {msg} (got {got!r})"
@@ -87,7 +101,9 @@ def validate(document: dict, source: str = "scenario") -> Scenario:
         # Unknown (often misspelled) keys explain the other errors, so they come first.
         errors = sorted(exc.errors(), key=lambda e: e.get("type") != "extra_forbidden")
         more = f" (and {len(errors) - 1} more problem{'s' if len(errors) > 2 else ''})" if len(errors) > 1 else ""
-        raise ScenarioError(f"{source}: {_format_error(errors[0])}{more}") from None
+        message = f"{source}: {_format_error(errors[0])}{more}"
+        # One line, whatever the document holds (a key or value with a newline in it).
+        raise ScenarioError(message.replace("\r", "\\r").replace("\n", "\\n")) from None
 
 
 def parse_toml(text: str, source: str) -> dict:

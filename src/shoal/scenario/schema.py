@@ -7,6 +7,7 @@ one formation slot per vehicle, unique vehicle names) before anything runs.
 
 from __future__ import annotations
 
+import collections
 import math
 from typing import Annotated, Literal
 
@@ -21,7 +22,8 @@ Vec6 = Annotated[list[Finite], Field(min_length=6, max_length=6)]
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=False)
+    # strict: "60" or true is not a number, "yes" is not a bool (ints are still floats).
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
 
 
 class Simulation(_Strict):
@@ -107,22 +109,22 @@ class Path(BaseModel):
     waypoints (points, speed).
     """
 
-    model_config = ConfigDict(extra="allow", frozen=True)
+    model_config = ConfigDict(extra="allow", frozen=True, strict=True)
 
     type: str = Field("circle", description="circle | helix | line | lawnmower | waypoints")
 
     @model_validator(mode="after")
     def _builds(self):
-        from shoal.paths import make_path
+        from shoal.scenario.build import build_path
 
-        make_path(self.type, **_as_python(self.model_extra or {}))
+        build_path(self)
         return self
 
 
 class Formation(BaseModel):
     """[formation]: geometry (with its parameters as extra keys) and strategy."""
 
-    model_config = ConfigDict(extra="allow", frozen=True)
+    model_config = ConfigDict(extra="allow", frozen=True, strict=True)
 
     strategy: Literal["virtual_structure", "leader_follower", "consensus"] = Field(
         "virtual_structure", description="virtual_structure | leader_follower | consensus"
@@ -191,7 +193,7 @@ class Outputs(_Strict):
 class Fleet(_Strict):
     """[fleet]: a generated fleet, instead of listing [[vehicles]]."""
 
-    count: int = Field(..., ge=1, description="number of vehicles")
+    count: int = Field(..., ge=1, le=100_000, description="number of vehicles (at most 100 000)")
     name_prefix: str = Field("AUV", min_length=1, description="names are prefix1, prefix2, ...")
     initial: Literal["on_reference", "uniform_box"] = Field(
         "on_reference", description="start on the formation's reference at t = 0 (+ offset), or uniform in a box"
@@ -275,12 +277,16 @@ class Scenario(_Strict):
 
     @model_validator(mode="after")
     def _consistent(self):
-        if (self.fleet is None) == (self.vehicles is None):
+        if self.fleet is not None and self.vehicles is not None:
             raise ValueError(
                 "give either [[vehicles]] (one table per vehicle) or [fleet] (a generated fleet), not both"
             )
+        if self.fleet is None and self.vehicles is None:
+            raise ValueError(
+                "no vehicles: give either [[vehicles]] (one table per vehicle) or [fleet] (a generated fleet)"
+            )
         names = self.vehicle_names
-        dup = sorted({n for n in names if names.count(n) > 1})
+        dup = sorted(n for n, k in collections.Counter(names).items() if k > 1)
         if dup:
             raise ValueError(f"vehicles: duplicate names {', '.join(dup)}")
         n_params = 12 if self.controller.linear_damping_regressor else 8
@@ -289,7 +295,8 @@ class Scenario(_Strict):
                 raise ValueError(
                     f"vehicles[{i}].alpha_hat0 has {len(v.alpha_hat0)} entries; the regressor has {n_params} parameters"
                 )
-        from shoal.scenario.build import build_formation
+        from shoal.scenario.build import build_formation, metric_pairs
 
-        build_formation(self)  # geometry, slots, leaders, graph: checked before anything runs
+        formation = build_formation(self)  # geometry, slots, leaders, graph: checked before anything runs
+        metric_pairs(self, formation)
         return self

@@ -54,14 +54,22 @@ class Avoidance:
                 raise ParameterError(f"avoidance.{key} must be > 0, got {v}")
 
     def force(self, p):
-        """Repulsive force on each vehicle in {I}, ``(N, 3)`` N, from positions ``(N, 3)`` m."""
+        """Repulsive force on each vehicle in {I}, ``(N, 3)`` N, from positions ``(N, 3)`` m.
+
+        Coincident vehicles (closer than 1e-9 m) are pushed apart along north, the lower
+        index towards -x, so the force stays finite, bounded and antisymmetric.
+        """
         diff = p[:, None, :] - p[None, :, :]
         d2 = jnp.sum(diff * diff, axis=-1)
         n = p.shape[0]
         eye = jnp.eye(n, dtype=bool)
-        d = jnp.sqrt(jnp.where(eye, 1.0, d2))
+        apart = d2 > 1e-18
+        d = jnp.sqrt(jnp.where(apart, d2, 1.0))
+        index = jnp.arange(n)
+        tie = jnp.where(index[:, None] > index[None, :], 1.0, -1.0)[..., None] * jnp.array([1.0, 0.0, 0.0])
+        direction = jnp.where(apart[..., None], diff / d[..., None], tie)
         weight = jnp.where((d2 < self.safety_radius**2) & ~eye, (1.0 - d2 / self.safety_radius**2) ** 2, 0.0)
-        return jnp.sum((self.gain * weight / d)[..., None] * diff, axis=1)
+        return jnp.sum((self.gain * weight)[..., None] * direction, axis=1)
 
 
 @dataclasses.dataclass(frozen=True)
