@@ -279,12 +279,21 @@ def _trajectories_3d(Figure, ds):
     fig = Figure(figsize=(9.0, 7.5), dpi=DPI, layout="constrained")
     ax = fig.add_subplot(projection="3d")
     colors = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
+    per_vehicle = ds.sizes["vehicle"] <= len(colors)  # a legend entry per vehicle only for small fleets
     for k, v in enumerate(ds["vehicle"].values):
-        color, name = colors[k % len(colors)], _name(ds, v)
+        color = colors[k % len(colors)] if per_vehicle else "tab:blue"
+        name = f"{_name(ds, v)} " if per_vehicle else ""
+        show = per_vehicle or k == 0
         actual, desired = _positions(ds, "eta", v), _positions(ds, "eta_ref", v)
-        ax.plot(*actual.T, linestyle="-", linewidth=2.4, color=color, alpha=0.45, label=f"{name} actual")
-        ax.plot(*desired.T, linestyle="--", linewidth=1.0, color=color, label=f"{name} desired")
-        ax.scatter(*actual[0], color=color, marker="o", s=25, label=f"{name} start")
+        ax.plot(*actual.T, "-", linewidth=2.4, color=color, alpha=0.45, label=f"{name}actual" if show else None)
+        ax.plot(
+            *desired.T,
+            "--",
+            linewidth=1.0,
+            color="tab:orange" if not per_vehicle else color,
+            label=f"{name}desired" if show else None,
+        )
+        ax.scatter(*actual[0], color=color, marker="o", s=25, label=f"{name}start" if show else None)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_zlabel("z (m, down)")
