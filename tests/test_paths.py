@@ -298,3 +298,15 @@ def test_make_path():
         make_path("waypoints", _knots=None)
     with pytest.raises(ParameterError, match="path.spacing"):
         make_path("lawnmower", spacing=-1.0)
+
+
+@pytest.mark.parametrize(
+    "path",
+    [Circle(), Circle(omega=-0.03, phase=1.0), Helix(radius=5.0, omega=0.2), StraightLine(heading=-2.5, speed=2.0)],
+    ids=["circle", "circle-reversed", "helix", "line"],
+)
+def test_closed_form_course_is_the_direction_of_motion(path):
+    t = np.array([0.0, 3.0, 47.0, 300.0])
+    course = np.asarray(jax.vmap(path.course)(t))
+    psi = np.asarray(jax.vmap(lambda tt: tangent_heading(path, tt)[0])(t))
+    np.testing.assert_allclose(_wrapped(course - psi), 0.0, atol=1e-12)

@@ -83,7 +83,7 @@ def _to_six(values, active_dofs):
 
 @dataclasses.dataclass(frozen=True)
 class AdaptiveController:
-    """The adaptive law of eq 9-11 for any model that provides a regressor.
+    """The adaptive law of eq 9-11 for any model that provides ``regressor_entries`` (eq 16-18).
 
     Its state is ``alpha_hat`` (N, P), integrated alongside the plant.
     """
@@ -120,11 +120,11 @@ class AdaptiveController:
         e_p, nu_r, nu_r_dot = self.reference_velocity(eta, nu, ref)
         active = jnp.array([1.0 if i in self.model.active_dofs else 0.0 for i in range(6)])
         s = active * (nu - nu_r)
-        y = self.model.regressor(nu_r, nu_r_dot)
+        y = self.model.regressor_entries(nu_r, nu_r_dot)  # Y of eq 18, structural zeros skipped
         k_d = _to_six(jnp.asarray(self.gains.K_D), self.model.active_dofs)
-        tau = kinematics.matvec(y, alpha_hat) - k_d * s
+        tau = kinematics.apply(y, alpha_hat) - k_d * s
         gamma = jnp.asarray(self.gains.Gamma)
-        alpha_hat_dot = -gamma * kinematics.matvec(jnp.swapaxes(y, -1, -2), s)  # -Gamma Y^T s
+        alpha_hat_dot = -gamma * kinematics.apply(y, s, transpose=True)  # -Gamma Y^T s
         return {"tau": tau, "alpha_hat_dot": alpha_hat_dot, "s": s, "e_p": e_p}
 
     def lyapunov(self, s, alpha_hat, alpha_true, inertia_diag):

@@ -79,9 +79,13 @@ class PathFrame:
     def chi(self, t):
         """The path's course at ``t`` (rad): the frame the offsets turn with.
 
+        The path's closed-form ``course(t)`` where it has one (circle, helix, line), else
         atan2 of the horizontal velocity; where the path is (nearly) at rest, below
-        1e-9 m/s, it is 0 with zero derivatives instead of NaN.
+        1e-9 m/s, that is 0 with zero derivatives instead of NaN.
         """
+        course = getattr(self.path, "course", None)
+        if course is not None:
+            return course(t)
         v = jax.jvp(self.path.position, (t,), (jnp.ones_like(t),))[1]
         moving = v[0] ** 2 + v[1] ** 2 > 1e-18
         return jnp.arctan2(jnp.where(moving, v[1], 0.0), jnp.where(moving, v[0], 1.0))

@@ -48,6 +48,16 @@ class Circle:
     def _z(self, t):
         return self.depth + 0 * t
 
+    def course(self, t):
+        """Direction of horizontal motion (rad): ``-(omega t + phase)``, plus pi for omega < 0.
+
+        Closed form of atan2(v_y, v_x); formations turn their offsets with it.
+        """
+        t = as_time(t)
+        if self.omega == 0:
+            return 0 * t
+        return -(self.omega * t + self.phase) + (jnp.pi if self.omega < 0 else 0.0)
+
     def position(self, t):
         """(x, y, z) in m at time ``t`` (s)."""
         t = as_time(t)

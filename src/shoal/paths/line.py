@@ -42,3 +42,7 @@ class StraightLine:
             [self.speed * jnp.cos(self.heading), self.speed * jnp.sin(self.heading), self.descent_rate]
         )
         return jnp.asarray(self.start) + velocity * t
+
+    def course(self, t):
+        """Direction of horizontal motion (rad): the constant ``heading``."""
+        return self.heading + 0 * as_time(t)

@@ -159,6 +159,23 @@ class SubudhiSahu4DOF:
         """Diagonal of M in the 6-DOF layout (zeros on roll and pitch), for V = s^T M s / 2."""
         return _expand(jnp.asarray(params.mass), fill=0.0)
 
+    def regressor_entries(self, nu_r, nu_r_dot):
+        """The regressor Y(nu_r, nu_r_dot) of eq 16-18 as a 6 x P nested list of ``(N,)`` arrays.
+
+        ``None`` marks a structural zero. Rows follow the tau layout: row i of the paper's
+        4-row Y is row ``active_dofs[i]`` here; the roll and pitch rows are empty. This is
+        the one place the regressor is written; :meth:`regressor` stacks it, and the
+        controller multiplies by it without forming the mostly-zero matrix
+        (:func:`shoal.kinematics.apply`).
+        """
+        rows = [[None] * len(self.param_names) for _ in range(6)]
+        for k, dof in enumerate(ACTIVE_DOFS):
+            rows[dof][2 * k] = nu_r_dot[..., dof]
+            rows[dof][2 * k + 1] = nu_r[..., dof] * jnp.abs(nu_r[..., dof])
+            if self.linear_damping_regressor:
+                rows[dof][8 + k] = nu_r[..., dof]
+        return rows
+
     def regressor(self, nu_r, nu_r_dot):
         """Regressor Y(nu_r, nu_r_dot) of eq 16-18, shape ``(N, 6, P)`` (rows in the tau layout).
 
@@ -167,11 +184,5 @@ class SubudhiSahu4DOF:
         and pitch rows are zero.
         """
         zero = jnp.zeros_like(nu_r[..., 0])
-        n_p = len(self.param_names)
-        rows = [[zero] * n_p for _ in range(6)]
-        for k, dof in enumerate(ACTIVE_DOFS):
-            rows[dof][2 * k] = nu_r_dot[..., dof]
-            rows[dof][2 * k + 1] = nu_r[..., dof] * jnp.abs(nu_r[..., dof])
-            if self.linear_damping_regressor:
-                rows[dof][8 + k] = nu_r[..., dof]
-        return jnp.stack([jnp.stack(row, axis=-1) for row in rows], axis=-2)
+        rows = self.regressor_entries(nu_r, nu_r_dot)
+        return jnp.stack([jnp.stack([zero if e is None else e for e in row], axis=-1) for row in rows], axis=-2)
