@@ -238,6 +238,18 @@ def _progress_meter(progress: Callable | None):
     return _CallbackMeter(progress)
 
 
+def _dynamics_norm(scaled_error) -> jax.Array:
+    """RMS of the scaled error over the dynamic state only.
+
+    The running ``effort`` integral is a pure quadrature (nothing depends on it): it is
+    integrated at the steps the dynamics need, at the same order, and left out of step-size
+    control, so it does not force smaller steps on the stiff transient.
+    """
+    leaves = [leaf for key, leaf in scaled_error.items() if key != "effort"]
+    flat = jnp.concatenate([jnp.ravel(leaf) for leaf in leaves])
+    return jnp.sqrt(jnp.mean(flat * flat))
+
+
 def make_kvaerno5_runner(vector_field: Callable, settings: SolverSettings, t0: float = 0.0, progress=None):
     """Build the compiled adaptive implicit solve ``run(x0, args) -> (xs, code, step, vehicle, n_steps)``."""
     import diffrax
@@ -256,7 +268,7 @@ def make_kvaerno5_runner(vector_field: Callable, settings: SolverSettings, t0: f
             y0=x0,
             args=args,
             saveat=diffrax.SaveAt(ts=ts),
-            stepsize_controller=diffrax.PIDController(rtol=settings.rtol, atol=settings.atol),
+            stepsize_controller=diffrax.PIDController(rtol=settings.rtol, atol=settings.atol, norm=_dynamics_norm),
             max_steps=settings.max_steps,
             progress_meter=_progress_meter(progress),
             throw=False,
