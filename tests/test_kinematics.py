@@ -181,7 +181,7 @@ def test_eta_dot_and_body_velocity_equal_the_matrix_products():
     np.testing.assert_allclose(np.asarray(back), nu, atol=1e-10)
 
 
-def test_apply_and_matvec_against_dense_products():
+def test_apply_against_dense_products():
     rng = np.random.default_rng(RNG_SEED + 4)
     n = 50
     a, b, c = (rng.normal(size=n) for _ in range(3))
@@ -199,11 +199,6 @@ def test_apply_and_matvec_against_dense_products():
     z = np.asarray(kin.apply([[None, None], [1.0, None]], jnp.asarray(x[:, :2])))
     np.testing.assert_array_equal(z[:, 0], 0.0)
     np.testing.assert_allclose(z[:, 1], x[:, 0])
-    m = rng.normal(size=(n, 6, 6))
-    y = rng.normal(size=(n, 6))
-    np.testing.assert_allclose(
-        np.asarray(kin.matvec(jnp.asarray(m), jnp.asarray(y))), np.einsum("nij,nj->ni", m, y), atol=1e-13
-    )
 
 
 # --- angles --------------------------------------------------------------------------

@@ -114,17 +114,6 @@ def J_inv(eta):
     return _blockdiag(jnp.swapaxes(r, -1, -2), euler_rate_matrix_inv(phi, theta))
 
 
-def matvec(a, x):
-    """Batched matrix-vector product ``a @ x``: ``(..., m, n), (..., n) -> (..., m)``.
-
-    An unrolled sum of column products (no ``dot``), which XLA fuses with its neighbours.
-    """
-    out = a[..., :, 0] * x[..., None, 0]
-    for j in range(1, a.shape[-1]):
-        out = out + a[..., :, j] * x[..., None, j]
-    return out
-
-
 def eta_dot(eta, nu):
     """Kinematic equation (eq 4, second line): ``eta_dot = J(eta) nu``, shape ``(..., 6)``.
 

@@ -49,8 +49,6 @@ PARAM_UNITS = {
     "d11_lin": "kg/s", "d22_lin": "kg/s", "d33_lin": "kg/s", "d44_lin": "kg m^2/s",
 }  # fmt: skip
 
-SCHEMA_VARIABLES = ("eta", "nu", "tau", "eta_ref", "nu_ref", "alpha_hat", "s", "lyapunov", "control_effort")
-
 
 def make_dataset(t, xs, outputs, *, names, param_names, attrs) -> xr.Dataset:
     """Assemble the Result from logged states ``xs`` and derived ``outputs`` (numpy arrays)."""
