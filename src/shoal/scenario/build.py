@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import inspect
 import re
@@ -40,29 +41,28 @@ def _stacked_params(model, scenario):
     return model.Params.stack(per_vehicle)
 
 
+@contextlib.contextmanager
 def _keyed(prefix: str, strip: str = ""):
-    """Re-raise a component's error with the scenario key path ``prefix`` in front."""
-    import contextlib
+    """Re-raise a component's error with the scenario key path ``prefix`` in front.
 
-    @contextlib.contextmanager
-    def ctx():
-        try:
-            yield
-        except (ParameterError, ScenarioError) as exc:
-            msg = str(exc)
-            if strip and msg.startswith(strip + ".") or msg.startswith(strip + "["):
-                msg = msg[len(strip) :]
-            if msg.startswith((".", "[")):
-                keyed = prefix + msg
-            elif msg.startswith(prefix + " ") or msg.startswith(prefix + ":"):
-                keyed = msg
-            elif re.match(r"[A-Za-z_]\w*[.\[:]", msg):
-                keyed = f"{prefix}.{msg}"
-            else:
-                keyed = f"{prefix}: {msg}"
-            raise type(exc)(keyed) from None
-
-    return ctx()
+    ``strip`` is the component's own prefix (``line_abreast`` in ``line_abreast.spacing: ...``),
+    replaced by ``prefix`` (``formation.spacing: ...``).
+    """
+    try:
+        yield
+    except (ParameterError, ScenarioError) as exc:
+        msg = str(exc)
+        if strip and msg.startswith((strip + ".", strip + "[")):
+            msg = msg[len(strip) :]
+        if msg.startswith((".", "[")):
+            keyed = prefix + msg
+        elif msg.startswith((prefix + " ", prefix + ":")):
+            keyed = msg
+        elif re.match(r"[A-Za-z_]\w*[.\[:]", msg):
+            keyed = f"{prefix}.{msg}"
+        else:
+            keyed = f"{prefix}: {msg}"
+        raise type(exc)(keyed) from None
 
 
 def build_path(table):
