@@ -225,10 +225,10 @@ def new(
             raise OutputError(f"{path} already exists; choose another name or pass --force")
         text = template_toml(name)
         write_atomic(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+    except ShoalError as exc:  # before OSError: OutputError is both
+        _fail(str(exc))
     except OSError as exc:
         _fail(f"cannot write {path}: {exc.strerror or exc}")
-    except ShoalError as exc:
-        _fail(str(exc))
     console.print(f"wrote {path}: edit it, then `shoal validate {path}` and `shoal run {path} --out runs/{name}`")
 
 
