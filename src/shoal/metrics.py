@@ -23,6 +23,8 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
+from shoal.formation.geometry import desired_distances
+
 DEFAULT_TOLERANCE_M = 0.05
 
 
@@ -55,8 +57,7 @@ def distances(ds: xr.Dataset, pairs=None) -> tuple[np.ndarray, np.ndarray]:
     i, j = np.array(pairs).T
     actual = np.linalg.norm(p[:, i] - p[:, j], axis=-1)
     if "formation_offset" in ds:
-        o = ds["formation_offset"].values
-        desired = np.broadcast_to(np.linalg.norm(o[i] - o[j], axis=-1), actual.shape)
+        desired = np.broadcast_to(desired_distances(ds["formation_offset"].values, pairs), actual.shape)
     else:
         r = ds["eta_ref"].values[..., :3]
         desired = np.linalg.norm(r[:, i] - r[:, j], axis=-1)

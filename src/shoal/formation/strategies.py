@@ -94,14 +94,12 @@ class PathFrame:
         return self.chi(t) if self.heading == "tangent" else jnp.asarray(self.heading_value, dtype=jnp.float64) + 0 * t
 
 
-def _check_offsets(offsets, n_expected=None):
+def _check_offsets(offsets):
     arr = np.asarray(offsets, dtype=float)
     if arr.ndim != 2 or arr.shape[1] != 3 or not np.all(np.isfinite(arr)):
         raise ParameterError(
             f"formation offsets: expected N x 3 finite values (along, cross, down; m), got {arr.shape}"
         )
-    if n_expected is not None and arr.shape[0] != n_expected:
-        raise ParameterError(f"formation has {arr.shape[0]} slots for {n_expected} vehicles")
     return arr
 
 
@@ -113,11 +111,6 @@ class _Rigid:
     @property
     def n_vehicles(self) -> int:
         return int(np.asarray(self.offsets).shape[0])
-
-    def desired_distance(self, i: int, j: int) -> float:
-        """Desired distance (m) between vehicles i and j: ``||o_i - o_j||``."""
-        o = np.asarray(self.offsets)
-        return float(np.linalg.norm(o[i] - o[j]))
 
     def init_state(self, eta0):
         """Strategy state carried in the simulation (none for rigid references)."""

@@ -35,6 +35,7 @@ import numpy as np
 import xarray as xr
 
 from shoal.errors import OutputError
+from shoal.formation.geometry import desired_distances
 
 ETA_DOFS = ("x", "y", "z", "phi", "theta", "psi")
 NU_DOFS = ("u", "v", "w", "p", "q", "r")
@@ -127,7 +128,7 @@ def add_formation(ds: xr.Dataset, pairs, offsets) -> None:
     ds.coords["axis"] = ("axis", np.array(["along", "cross", "down"]), {"units": "1"})
     ds.coords["pair_i"] = ("pair", pairs[:, 0], {"units": "1", "long_name": "first vehicle of the pair"})
     ds.coords["pair_j"] = ("pair", pairs[:, 1], {"units": "1", "long_name": "second vehicle of the pair"})
-    desired = np.linalg.norm(offsets[pairs[:, 0]] - offsets[pairs[:, 1]], axis=-1) if len(pairs) else np.zeros(0)
+    desired = desired_distances(offsets, pairs.tolist())
     ds["desired_distance"] = (("pair",), desired, {"units": "m", "long_name": "desired distance of the pair"})
 
 
