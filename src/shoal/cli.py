@@ -8,7 +8,7 @@ import shutil
 import tempfile
 import time
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 from rich.console import Console
@@ -108,10 +108,10 @@ def _summary(metrics: dict, out: Path) -> Table:
 def run(
     scenario: Annotated[str, typer.Argument(help="A built-in scenario name (see `shoal scenarios`) or a .toml file.")],
     out: Annotated[
-        Optional[Path], typer.Option("--out", "-o", help="Output folder (default: runs/<scenario name>).")
+        Path | None, typer.Option("--out", "-o", help="Output folder (default: runs/<scenario name>).")
     ] = None,
-    duration: Annotated[Optional[float], typer.Option(help="Override simulation.duration (s).")] = None,
-    dt: Annotated[Optional[float], typer.Option(help="Override simulation.dt (s).")] = None,
+    duration: Annotated[float | None, typer.Option(help="Override simulation.duration (s).")] = None,
+    dt: Annotated[float | None, typer.Option(help="Override simulation.dt (s).")] = None,
     figures: Annotated[
         bool, typer.Option(help="Draw the paper's Figs 5-13 into OUT/figures (unless outputs.figures = false).")
     ] = True,
@@ -212,7 +212,7 @@ def validate(scenario: Annotated[str, typer.Argument(help="A scenario file (.tom
 @app.command()
 def new(
     name: Annotated[str, typer.Argument(help="Scenario name; writes NAME.toml (or --out FILE).")],
-    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="File to write (default: NAME.toml).")] = None,
+    out: Annotated[Path | None, typer.Option("--out", "-o", help="File to write (default: NAME.toml).")] = None,
     force: Annotated[bool, typer.Option(help="Overwrite an existing file.")] = False,
 ):
     """Write a commented scenario template that documents every key, with units."""
@@ -236,12 +236,12 @@ def new(
 def compare(
     scenarios: Annotated[list[str], typer.Argument(help="Scenario names or .toml files to compare.")],
     strategy: Annotated[
-        Optional[list[str]],
+        list[str] | None,
         typer.Option("--strategy", "-s", help="Run each scenario under this formation strategy (repeatable)."),
     ] = None,
     out: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")] = Path("runs/compare"),
-    duration: Annotated[Optional[float], typer.Option(help="Override simulation.duration (s) of every run.")] = None,
-    dt: Annotated[Optional[float], typer.Option(help="Override simulation.dt (s) of every run.")] = None,
+    duration: Annotated[float | None, typer.Option(help="Override simulation.duration (s) of every run.")] = None,
+    dt: Annotated[float | None, typer.Option(help="Override simulation.dt (s) of every run.")] = None,
 ):
     """Run several scenarios (or one under several strategies) and compare their metrics.
 

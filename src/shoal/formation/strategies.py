@@ -115,7 +115,6 @@ class _Rigid:
     def init_state(self, eta0):
         """Strategy state carried in the simulation (none for rigid references)."""
         del eta0
-        return None
 
 
 @dataclasses.dataclass(frozen=True)

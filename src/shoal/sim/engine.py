@@ -173,7 +173,7 @@ def make_rk4_runner(
         # The loop carries the state as one flat, component-major vector (see _FlatState).
         flat = _FlatState(x0)
         z0, unravel = flat.pack(x0), flat.unpack
-        f = lambda t, z: flat.pack(vector_field(t, unravel(z), args))  # noqa: E731
+        f = lambda t, z: flat.pack(vector_field(t, unravel(z), args))
         weight = flat.pack(_bounded_mask(x0))
 
         def healthy(z):

@@ -77,7 +77,7 @@ class FourDOFParams:
                 object.__setattr__(self, field, _as4(field, value, positive=positive))
 
     @classmethod
-    def stack(cls, params: list["FourDOFParams"]) -> "FourDOFParams":
+    def stack(cls, params: list[FourDOFParams]) -> FourDOFParams:
         """One parameter set for a fleet: each field an ``(N, 4)`` array, row i = vehicle i."""
         return cls(**{f: np.array([getattr(p, f) for p in params]) for f in _FIELDS})
 
