@@ -255,3 +255,37 @@ def test_check_attitude_passes_away_from_the_singularity():
     eta[:, 4] = [0.3, -1.2, 1.5]
     assert kin.check_attitude(eta) is None
     assert kin.check_attitude(np.array([0, 0, 0, 0, 0.3, 0])) is None
+
+
+# --- level attitude (roll and pitch identically zero) ---------------------------------
+
+
+def test_level_forms_equal_the_general_forms_at_zero_attitude():
+    """At phi = theta = 0 the reduced R_z(psi), T = I, T^-1 = I give exactly the general values."""
+    rng = np.random.default_rng(RNG_SEED + 7)
+    n = 64
+    eta = np.zeros((n, 6))
+    eta[:, :3] = rng.normal(scale=50.0, size=(n, 3))
+    eta[:, 5] = rng.uniform(-20.0, 20.0, size=n)  # many turns, both signs
+    nu = rng.normal(size=(n, 6))
+    nu[:, 3:5] = 0.0
+    w = rng.normal(size=(n, 6))
+    for general, level in (
+        (kin.eta_dot(eta, nu), kin.eta_dot(eta, nu, level=True)),
+        (kin.body_velocity(eta, w), kin.body_velocity(eta, w, level=True)),
+    ):
+        np.testing.assert_array_equal(np.asarray(level), np.asarray(general))
+    # and both equal the independent rotation R_z(psi) of the body velocity
+    expected = np.einsum("nij,nj->ni", np.array([rz(p) for p in eta[:, 5]]), nu[:, :3])
+    np.testing.assert_allclose(np.asarray(kin.eta_dot(eta, nu, level=True))[:, :3], expected, rtol=0, atol=1e-12)
+
+
+def test_level_trig_ignores_roll_and_pitch_entries():
+    """level=True is a promise about the state: it uses cos = 1, sin = 0 for roll and pitch."""
+    eta = np.array([[0.0, 0.0, 0.0, 0.3, -0.2, 1.0]])
+    trig = kin.attitude_trig(eta, level=True)
+    assert (trig.c_phi, trig.s_phi, trig.c_theta, trig.s_theta) == (1.0, 0.0, 1.0, 0.0)
+    general = kin.attitude_trig(eta)
+    np.testing.assert_allclose(
+        [float(general.c_phi[0]), float(general.s_theta[0])], [math.cos(0.3), math.sin(-0.2)], rtol=1e-15
+    )

@@ -10,6 +10,8 @@ leading axes (typically the fleet axis ``(N, ...)``).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import jax.numpy as jnp
 import numpy as np
 
@@ -19,11 +21,53 @@ from shoal.errors import KinematicsError
 PITCH_SINGULARITY_COS = 1e-6
 
 
-def _rzyx_entries(phi, theta, psi):
-    """Entries of R_zyx (eq 6) as a 3x3 nested list of arrays (one place for the formula)."""
-    cf, sf = jnp.cos(phi), jnp.sin(phi)
-    ct, st = jnp.cos(theta), jnp.sin(theta)
-    cp, sp = jnp.cos(psi), jnp.sin(psi)
+class AttitudeTrig(NamedTuple):
+    """Cosines and sines of the Euler angles (phi, theta, psi), each an array ``(...)``.
+
+    ``level``: roll and pitch are identically zero; then ``c_phi = c_theta = 1`` and
+    ``s_phi = s_theta = 0`` are the exact constants, and R_zyx, T and T^-1 take their
+    reduced forms (R_z(psi), I, I).
+    """
+
+    c_phi: object
+    s_phi: object
+    c_theta: object
+    s_theta: object
+    c_psi: object
+    s_psi: object
+    level: bool = False
+
+
+def attitude_trig(eta, level=False) -> AttitudeTrig:
+    """The trigonometry of a pose ``(..., 6)``, computed once and shared by R_zyx, T and T^-1.
+
+    ``level=True`` is for fleets whose roll and pitch are identically zero (a model with
+    no roll or pitch dynamics, started level; see :func:`shoal.sim.system.stays_level`):
+    roll and pitch then contribute the exact constants cos 0 = 1, sin 0 = 0 and only
+    psi's cosine and sine are computed. The results are the same numbers the general
+    form gives at zero attitude, with far fewer operations in the compiled loop.
+    """
+    c_psi, s_psi = jnp.cos(eta[..., 5]), jnp.sin(eta[..., 5])
+    if level:
+        return AttitudeTrig(1.0, 0.0, 1.0, 0.0, c_psi, s_psi, level=True)
+    attitude = eta[..., 3:5]
+    c, s = jnp.cos(attitude), jnp.sin(attitude)
+    return AttitudeTrig(c[..., 0], s[..., 0], c[..., 1], s[..., 1], c_psi, s_psi)
+
+
+def _trig_of(phi, theta, psi) -> AttitudeTrig:
+    """:class:`AttitudeTrig` from separate angle arrays (general attitude)."""
+    return AttitudeTrig(jnp.cos(phi), jnp.sin(phi), jnp.cos(theta), jnp.sin(theta), jnp.cos(psi), jnp.sin(psi))
+
+
+def _rzyx_entries(trig: AttitudeTrig):
+    """Entries of R_zyx (eq 6) as a 3x3 nested list (``None`` = structural zero).
+
+    At a level attitude (phi = theta = 0) eq 6 reduces exactly to R_z(psi).
+    """
+    cf, sf, ct, st, cp, sp, level = trig
+    if level:
+        return [[cp, -sp, None], [sp, cp, None], [None, None, 1.0]]
     return [
         [cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * cf * st],
         [sp * ct, cp * cf + sf * st * sp, -cp * sf + st * sp * cf],
@@ -31,17 +75,28 @@ def _rzyx_entries(phi, theta, psi):
     ]
 
 
-def _t_entries(phi, theta):
-    """Entries of T(phi, theta) (eq 7) as a 3x3 nested list (``None`` = structural zero, 1 = one)."""
-    cf, sf = jnp.cos(phi), jnp.sin(phi)
-    ct, tt = jnp.cos(theta), jnp.tan(theta)
-    return [[1.0, sf * tt, cf * tt], [None, cf, -sf], [None, sf / ct, cf / ct]]
+_IDENTITY3 = [[1.0, None, None], [None, 1.0, None], [None, None, 1.0]]
 
 
-def _t_inv_entries(phi, theta):
-    """Entries of T(phi, theta)^-1 (closed form) as a 3x3 nested list."""
-    cf, sf = jnp.cos(phi), jnp.sin(phi)
-    ct, st = jnp.cos(theta), jnp.sin(theta)
+def _t_entries(trig: AttitudeTrig):
+    """Entries of T(phi, theta) (eq 7) as a 3x3 nested list (``None`` = structural zero, 1 = one).
+
+    ``tan(theta) = sin(theta) / cos(theta)``: one division by cos(theta), shared. At a
+    level attitude eq 7 reduces exactly to the identity.
+    """
+    cf, sf, ct, st, _, _, level = trig
+    if level:
+        return _IDENTITY3
+    sec = 1.0 / ct
+    tt = st * sec
+    return [[1.0, sf * tt, cf * tt], [None, cf, -sf], [None, sf * sec, cf * sec]]
+
+
+def _t_inv_entries(trig: AttitudeTrig):
+    """Entries of T(phi, theta)^-1 (closed form) as a 3x3 nested list; the identity when level."""
+    cf, sf, ct, st, _, _, level = trig
+    if level:
+        return _IDENTITY3
     return [[1.0, None, -st], [None, cf, ct * sf], [None, -sf, ct * cf]]
 
 
@@ -78,7 +133,7 @@ def rotation_zyx(phi, theta, psi):
     Angles in rad.
     """
     like = jnp.asarray(phi) + jnp.asarray(theta) + jnp.asarray(psi)
-    return _dense(_rzyx_entries(phi, theta, psi), like)
+    return _dense(_rzyx_entries(_trig_of(phi, theta, psi)), like)
 
 
 def euler_rate_matrix(phi, theta):
@@ -86,12 +141,12 @@ def euler_rate_matrix(phi, theta):
 
     Singular at theta = +-90 deg (division by cos(theta)); see :func:`check_attitude`.
     """
-    return _dense(_t_entries(phi, theta), jnp.asarray(phi) + jnp.asarray(theta))
+    return _dense(_t_entries(_trig_of(phi, theta, 0.0)), jnp.asarray(phi) + jnp.asarray(theta))
 
 
 def euler_rate_matrix_inv(phi, theta):
     """T(phi, theta)^-1 (closed form): ``[p, q, r] = T^-1 [phi_dot, theta_dot, psi_dot]``."""
-    return _dense(_t_inv_entries(phi, theta), jnp.asarray(phi) + jnp.asarray(theta))
+    return _dense(_t_inv_entries(_trig_of(phi, theta, 0.0)), jnp.asarray(phi) + jnp.asarray(theta))
 
 
 def _blockdiag(a, b):
@@ -114,22 +169,26 @@ def J_inv(eta):
     return _blockdiag(jnp.swapaxes(r, -1, -2), euler_rate_matrix_inv(phi, theta))
 
 
-def eta_dot(eta, nu):
+def eta_dot(eta, nu, level=False):
     """Kinematic equation (eq 4, second line): ``eta_dot = J(eta) nu``, shape ``(..., 6)``.
 
     Computed block by block (``R_zyx nu_1``, ``T nu_2``) without forming the 6x6 J.
+    ``level``: roll and pitch are identically zero (see :func:`attitude_trig`).
     """
-    phi, theta, psi = eta[..., 3], eta[..., 4], eta[..., 5]
-    linear = apply(_rzyx_entries(phi, theta, psi), nu[..., :3])
-    angular = apply(_t_entries(phi, theta), nu[..., 3:])
+    trig = attitude_trig(eta, level)
+    linear = apply(_rzyx_entries(trig), nu[..., :3])
+    angular = apply(_t_entries(trig), nu[..., 3:])
     return jnp.concatenate([linear, angular], axis=-1)
 
 
-def body_velocity(eta, eta_dot_vec):
-    """``nu = J(eta)^-1 eta_dot`` (eq 5 inverted), shape ``(..., 6)``, without forming J^-1."""
-    phi, theta, psi = eta[..., 3], eta[..., 4], eta[..., 5]
-    linear = apply(_rzyx_entries(phi, theta, psi), eta_dot_vec[..., :3], transpose=True)
-    angular = apply(_t_inv_entries(phi, theta), eta_dot_vec[..., 3:])
+def body_velocity(eta, eta_dot_vec, level=False):
+    """``nu = J(eta)^-1 eta_dot`` (eq 5 inverted), shape ``(..., 6)``, without forming J^-1.
+
+    ``level``: roll and pitch are identically zero (see :func:`attitude_trig`).
+    """
+    trig = attitude_trig(eta, level)
+    linear = apply(_rzyx_entries(trig), eta_dot_vec[..., :3], transpose=True)
+    angular = apply(_t_inv_entries(trig), eta_dot_vec[..., 3:])
     return jnp.concatenate([linear, angular], axis=-1)
 
 

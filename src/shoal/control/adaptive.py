@@ -67,7 +67,7 @@ class AdaptiveGains:
     Lambda: tuple = PAPER_LAMBDA
     Gamma: tuple = PAPER_GAMMA
 
-    def checked(self, n_dofs: int, n_params: int) -> "AdaptiveGains":
+    def checked(self, n_dofs: int, n_params: int) -> AdaptiveGains:
         """Return self after checking sizes and signs against a model."""
         return AdaptiveGains(
             K_D=_vector("K_D", self.K_D, n_dofs, strictly_positive=True),
@@ -93,31 +93,35 @@ class AdaptiveController:
 
     name = "adaptive"
 
-    def reference_velocity(self, eta, nu, ref):
+    def reference_velocity(self, eta, nu, ref, level=False):
         """``(e_p, nu_r, nu_r_dot)``, each ``(N, 6)``, from the pose and reference.
 
         ``ref = (eta_r, eta_r_dot, eta_r_ddot)`` in {I}. ``nu_r = J^-1 (eta_r_dot - Lambda e_p)``
         and ``nu_r_dot`` is its exact time derivative along the current motion
         (``eta_dot = J nu``), by forward-mode differentiation of
         :func:`kinematics.body_velocity` (``d/dt J^-1`` and ``w_dot`` together).
+        ``level``: the fleet's roll and pitch are identically zero
+        (:func:`kinematics.attitude_trig`); the same numbers, fewer operations.
         """
         eta_r, eta_r_dot, eta_r_ddot = ref
         lam = _to_six(jnp.asarray(self.gains.Lambda), self.model.active_dofs)
         e_p = kinematics.pose_error(eta, eta_r)
-        etadot = kinematics.eta_dot(eta, nu)
+        etadot = kinematics.eta_dot(eta, nu, level)
         w = eta_r_dot - lam * e_p  # desired eta_dot, {I}
         w_dot = eta_r_ddot - lam * (etadot - eta_r_dot)
         # nu_r = J^-1(eta) w and its exact time derivative (product rule by forward-mode AD).
-        nu_r, nu_r_dot = jax.jvp(kinematics.body_velocity, (eta, w), (etadot, w_dot))
+        nu_r, nu_r_dot = jax.jvp(lambda e, v: kinematics.body_velocity(e, v, level), (eta, w), (etadot, w_dot))
         return e_p, nu_r, nu_r_dot
 
-    def __call__(self, eta, nu, alpha_hat, ref):
+    def __call__(self, eta, nu, alpha_hat, ref, level=False):
         """Control and adaptation (eq 9, 11).
+
+        ``level``: as in :meth:`reference_velocity`.
 
         Returns a dict with ``tau`` (N, 6) in N / N m (body frame), ``alpha_hat_dot``
         (N, P), ``s`` (N, 6) body frame, ``e_p`` (N, 6) inertial.
         """
-        e_p, nu_r, nu_r_dot = self.reference_velocity(eta, nu, ref)
+        e_p, nu_r, nu_r_dot = self.reference_velocity(eta, nu, ref, level)
         active = jnp.array([1.0 if i in self.model.active_dofs else 0.0 for i in range(6)])
         s = active * (nu - nu_r)
         y = self.model.regressor_entries(nu_r, nu_r_dot)  # Y of eq 18, structural zeros skipped

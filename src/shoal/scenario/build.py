@@ -16,7 +16,7 @@ from shoal.formation.geometry import GEOMETRIES, make_offsets
 from shoal.paths import PATHS, make_path
 from shoal.scenario.schema import _as_python
 from shoal.sim.engine import SolverSettings
-from shoal.sim.system import Avoidance, ClosedLoop
+from shoal.sim.system import Avoidance, ClosedLoop, stays_level
 from shoal.vehicles import get_model
 
 
@@ -176,12 +176,14 @@ def build(scenario) -> Built:
     formation = build_formation(scenario)
     a = scenario.avoidance
     avoidance = Avoidance(safety_radius=a.safety_radius, gain=a.gain) if a.enabled else None
+    eta0, nu0 = _initial_poses(scenario, formation)
     system = ClosedLoop(
         model=model,
         params=params,
         controller=AdaptiveController(model, gains),
         formation=formation,
         avoidance=avoidance,
+        level=stays_level(model, eta0, nu0),
     )
     true_alpha = np.asarray(model.true_alpha(params))
     vehicles = scenario.vehicles or [None] * scenario.n_vehicles
@@ -193,7 +195,6 @@ def build(scenario) -> Built:
             for i, v in enumerate(vehicles)
         ]
     )
-    eta0, nu0 = _initial_poses(scenario, formation)
     x0 = system.initial_state(eta0, nu0, alpha0)
     s = scenario.simulation
     settings = SolverSettings(

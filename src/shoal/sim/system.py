@@ -26,6 +26,7 @@ import math
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from shoal import kinematics
 from shoal.errors import ParameterError
@@ -72,18 +73,37 @@ class Avoidance:
         return jnp.sum((self.gain * weight)[..., None] * direction, axis=1)
 
 
+def stays_level(model, eta0, nu0) -> bool:
+    """Whether roll and pitch stay exactly zero for the whole run.
+
+    True when ``model`` moves neither roll nor pitch (3 and 4 are not in its
+    ``active_dofs``, so p and q never change) and every vehicle starts with
+    phi = theta = p = q = 0: then phi_dot = theta_dot = 0 exactly (eq 7 at zero attitude).
+    """
+    if 3 in model.active_dofs or 4 in model.active_dofs:
+        return False
+    return bool(np.all(np.asarray(eta0)[:, 3:5] == 0) and np.all(np.asarray(nu0)[:, 3:5] == 0))
+
+
 @dataclasses.dataclass(frozen=True)
 class ClosedLoop:
-    """Plant ``model`` with per-vehicle ``params``, driven by ``controller`` along ``formation``."""
+    """Plant ``model`` with per-vehicle ``params``, driven by ``controller`` along ``formation``.
+
+    ``level``: roll and pitch are identically zero over the run (see :func:`stays_level`;
+    :func:`shoal.scenario.build` sets it). The kinematics then take cos = 1, sin = 0 for
+    roll and pitch instead of computing them: the same numbers, with fewer operations
+    in the compiled loop.
+    """
 
     model: object
     params: object  # the model's Params with leaves of shape (N, ...)
     controller: object
     formation: object
     avoidance: Avoidance | None = None
+    level: bool = False
 
     def _command(self, x, ref):
-        out = self.controller(x["eta"], x["nu"], x["alpha_hat"], ref)
+        out = self.controller(x["eta"], x["nu"], x["alpha_hat"], ref, level=self.level)
         if self.avoidance is not None:
             eta = x["eta"]
             f_inertial = self.avoidance.force(eta[:, :3])
@@ -96,8 +116,8 @@ class ClosedLoop:
         def accel(ref):
             tau = self._command(x, ref)["tau"]
             nu_dot = self.model.nu_dot(x["eta"], x["nu"], tau, params)
-            eta_dot = kinematics.eta_dot(x["eta"], x["nu"])
-            return jax.jvp(kinematics.eta_dot, (x["eta"], x["nu"]), (eta_dot, nu_dot))[1]
+            eta_dot = kinematics.eta_dot(x["eta"], x["nu"], self.level)
+            return jax.jvp(lambda e, n: kinematics.eta_dot(e, n, self.level), (x["eta"], x["nu"]), (eta_dot, nu_dot))[1]
 
         return self.formation.references(t, x, accel)
 
@@ -111,7 +131,7 @@ class ClosedLoop:
         ref, formation_dot = self._references(t, x, params)
         out = self._command(x, ref)
         dx = {
-            "eta": kinematics.eta_dot(x["eta"], x["nu"]),
+            "eta": kinematics.eta_dot(x["eta"], x["nu"], self.level),
             "nu": self.model.nu_dot(x["eta"], x["nu"], out["tau"], params),
             "alpha_hat": out["alpha_hat_dot"],
             "effort": jnp.sum(out["tau"] ** 2, axis=-1),
