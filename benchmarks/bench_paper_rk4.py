@@ -45,7 +45,7 @@ def main():
     system, x0 = b.system, b.x0
     settings = SolverSettings(duration=args.duration, dt=0.01, log_every=10, solver="rk4")
 
-    runner = make_rk4_runner(system.vector_field, settings)
+    runner = make_rk4_runner(system.vector_field, settings, plan=system.plan)
     params = system.params
     if args.batch > 1:
         scale = np.linspace(0.8, 1.2, args.batch)

@@ -260,3 +260,37 @@ def test_logged_states_equal_an_every_step_log():
     # the first sample is the initial state, exactly
     for key, v in gentle_x0().items():
         np.testing.assert_array_equal(sparse.x[key][0], v)
+
+
+def test_rk4_step_passes_stage_args_at_the_stage_times():
+    """stage_args = (a(t), a(t + dt/2), a(t + dt)) reproduces f(t, x) = a(t) x exactly."""
+
+    def plain(t, x):
+        return jnp.cos(3.0 * t) * x + t
+
+    def split(t, x, a):
+        return a * x + t
+
+    t, dt, x = 0.7, 0.05, jnp.asarray(1.3)
+    args = tuple(jnp.cos(3.0 * s) for s in (t, t + 0.5 * dt, t + dt))
+    assert float(rk4_step(split, t, x, dt, stage_args=args)) == float(rk4_step(plain, t, x, dt))
+    swapped = (args[2], args[1], args[0])
+    assert abs(float(rk4_step(split, t, x, dt, stage_args=swapped)) - float(rk4_step(plain, t, x, dt))) > 1e-5
+
+
+@pytest.mark.parametrize("name", ["paper", "wedge_survey", "helix_ring"])
+def test_engine_with_the_plan_runs_the_same_as_without(name):
+    """The RK4 loop's precomputed plan (one vectorised evaluation per step) changes no number.
+
+    One scenario per strategy: virtual structure, leader-follower, consensus.
+    """
+    b = build(with_overrides(load(name), duration=1.0))
+    x0 = gentle_x0() if name == "paper" else b.x0  # the paper's own start needs the stiff solver
+    settings = dataclasses.replace(b.settings, solver="rk4", duration=1.0, log_every=10)
+    plain = simulate(b.system.vector_field, x0, b.system.params, settings, names=b.names)
+    planned = simulate(b.system.vector_field, x0, b.system.params, settings, names=b.names, plan=b.system.plan)
+    assert planned.steps == plain.steps
+    moved = np.max(np.abs(plain.x["eta"][-1] - plain.x["eta"][0]))
+    assert moved > 1e-3  # the run went somewhere
+    for key in plain.x:
+        np.testing.assert_allclose(planned.x[key], plain.x[key], rtol=1e-12, atol=1e-12)

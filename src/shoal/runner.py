@@ -18,7 +18,15 @@ def run(scenario: Scenario, *, progress=None):
     Raises :class:`shoal.errors.DivergenceError` if the run diverges.
     """
     b = build(scenario)
-    traj = simulate(b.system.vector_field, b.x0, b.system.params, b.settings, names=b.names, progress=progress)
+    traj = simulate(
+        b.system.vector_field,
+        b.x0,
+        b.system.params,
+        b.settings,
+        names=b.names,
+        progress=progress,
+        plan=b.system.plan,
+    )
     outputs = jax.jit(b.system.outputs_over_time)(jnp.asarray(traj.t), traj.x)
     outputs = {k: np.asarray(v) for k, v in outputs.items()}
     attrs = {

@@ -136,10 +136,18 @@ class VirtualStructure(_Rigid):
         psi = self.frame.psi(t) + zeros
         return jnp.concatenate([p, jnp.stack([zeros, zeros, psi], axis=-1)], axis=-1)
 
-    def references(self, t, x, accel):
-        """``((eta_r, eta_r_dot, eta_r_ddot), None)``: the plan, differentiated exactly."""
+    def plan(self, t):
+        """The time-only part of the references: ``(eta_r, eta_r_dot, eta_r_ddot)`` at ``t``."""
+        return time_jets(self.pose, t)
+
+    def references(self, t, x, accel, plan=None):
+        """``((eta_r, eta_r_dot, eta_r_ddot), None)``: the pose of :meth:`pose`, differentiated exactly.
+
+        ``plan``: :meth:`plan` at ``t`` if the caller has it already (the RK4 engine
+        evaluates it for all stage times at once).
+        """
         del x, accel
-        return time_jets(self.pose, t), None
+        return (self.plan(t) if plan is None else plan), None
 
     def neighbour_pairs(self):
         """Consecutive vehicles (i, i+1): the pairs the paper's formation constraint (eq 2) names."""
@@ -173,11 +181,15 @@ class LeaderFollower(_Rigid):
     def _root_pose(self, t):
         return VirtualStructure(self.frame, self.offsets).pose(t)
 
-    def references(self, t, x, accel):
+    def plan(self, t):
+        """The time-only part of the references: the virtual structure's jets at ``t``."""
+        return time_jets(self._root_pose, t)
+
+    def references(self, t, x, accel, plan=None):
         """References level by level: roots from the plan, then each follower from its
         leader's actual pose, velocity and acceleration (``accel(ref)`` gives the fleet's
-        ``eta_ddot`` under a set of references)."""
-        plan = time_jets(self._root_pose, t)
+        ``eta_ddot`` under a set of references). ``plan``: :meth:`plan` at ``t``, if known."""
+        plan = self.plan(t) if plan is None else plan
         is_root = jnp.array([lead is None for lead in self.leaders])
         lead = jnp.array([i if lead is None else lead for i, lead in enumerate(self.leaders)])
         delta = jnp.asarray(self.offsets) - jnp.asarray(self.offsets)[lead]
@@ -238,14 +250,20 @@ class Consensus(_Rigid):
     def _offsets_world(self, t):
         return to_inertial(jnp.asarray(self.offsets), self.frame.chi(t))
 
-    def references(self, t, x, accel):
+    def plan(self, t):
+        """The time-only part: jets of the centre ``c``, the turned offsets and psi at ``t``."""
+        return time_jets(self.frame.path.position, t), time_jets(self._offsets_world, t), time_jets(self.frame.psi, t)
+
+    def references(self, t, x, accel, plan=None):
+        """References from the consensus state (module docstring); ``plan``: :meth:`plan` at ``t``, if known."""
         del accel
         n = self.n_vehicles
         lap = jnp.asarray(graphs.laplacian([list(e) for e in self.edges], n), dtype=jnp.float64)
         b = jnp.zeros(n).at[jnp.array(self.informed)].set(1.0)
-        c, c_dot, c_ddot = time_jets(self.frame.path.position, t)
-        o, o_dot, o_ddot = time_jets(self._offsets_world, t)
-        psi, psi_dot, psi_ddot = time_jets(self.frame.psi, t)
+        centre, offsets, heading = self.plan(t) if plan is None else plan
+        c, c_dot, c_ddot = centre
+        o, o_dot, o_ddot = offsets
+        psi, psi_dot, psi_ddot = heading
         p = x["eta"][:, :3]
         p_dot = kinematics.eta_dot(x["eta"], x["nu"])[:, :3]
 

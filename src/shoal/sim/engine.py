@@ -158,12 +158,19 @@ class _FlatState:
 
 
 def make_rk4_runner(
-    vector_field: Callable, settings: SolverSettings, t0: float = 0.0, progress: Callable | None = None
+    vector_field: Callable,
+    settings: SolverSettings,
+    t0: float = 0.0,
+    progress: Callable | None = None,
+    plan: Callable | None = None,
 ):
     """Build the compiled RK4 loop ``run(x0, args) -> (xs_logged, code, step, vehicle)``.
 
     ``vector_field(t, x, args)``; ``args`` is any pytree (parameters), so a batch of
-    runs is ``jax.vmap(run)``.
+    runs is ``jax.vmap(run)``. With ``plan`` (a function of time only, such as
+    :meth:`ClosedLoop.plan`), each step evaluates it once, vectorised over its three
+    stage times, and calls ``vector_field(t, x, args, plan(t))``: the same numbers, with
+    fewer kernels in the loop than evaluating it inside every stage.
     """
     dt, k, n = settings.dt, settings.log_every, settings.n_steps
     n_logs, bound = settings.n_logs, settings.divergence_bound
@@ -173,7 +180,18 @@ def make_rk4_runner(
         # The loop carries the state as one flat, component-major vector (see _FlatState).
         flat = _FlatState(x0)
         z0, unravel = flat.pack(x0), flat.unpack
-        f = lambda t, z: flat.pack(vector_field(t, unravel(z), args))
+
+        def f(t, z, p=None):
+            x = unravel(z)
+            return flat.pack(vector_field(t, x, args) if plan is None else vector_field(t, x, args, p))
+
+        def rk4(t, z):
+            if plan is None:
+                return rk4_step(f, t, z, dt)
+            p = jax.vmap(plan)(jnp.stack([t, t + 0.5 * dt, t + dt]))  # the three stage times at once
+            stage = [jax.tree_util.tree_map(lambda leaf, s=s: leaf[s], p) for s in range(3)]
+            return rk4_step(f, t, z, dt, stage_args=stage)
+
         weight = flat.pack(_bounded_mask(x0))
 
         def healthy(z):
@@ -187,7 +205,7 @@ def make_rk4_runner(
         def step(i, carry):
             z, bad_step = carry
             live = (i < n) & (bad_step < 0)
-            z_new = jnp.where(live, rk4_step(f, t0 + i * dt, z, dt), z)
+            z_new = jnp.where(live, rk4(t0 + i * dt, z), z)
             # On the first offence the offending state is kept (frozen) for the report.
             bad_step = jnp.where(live & ~healthy(z_new), i + 1, bad_step)
             return z_new, bad_step
@@ -312,17 +330,18 @@ def _raise_divergence(code, when, vehicle, names, settings, bound):
 
 
 def simulate(
-    vector_field, x0, args, settings: SolverSettings, *, t0: float = 0.0, names=None, progress=None
+    vector_field, x0, args, settings: SolverSettings, *, t0: float = 0.0, names=None, progress=None, plan=None
 ) -> Trajectory:
     """Integrate ``x_dot = vector_field(t, x, args)`` from ``x0`` and return the logged trajectory.
 
     Raises :class:`DivergenceError` (one line: time, vehicle, remedy) if the run diverges.
     ``progress(fraction)`` (fraction of the span done, 0..1) is called from inside the
-    compiled loop about 100 times; leave it ``None`` for the fastest run.
+    compiled loop about 100 times; leave it ``None`` for the fastest run. ``plan``: the
+    time-only part of the vector field, for the RK4 loop (see :func:`make_rk4_runner`).
     """
     x0 = jax.tree_util.tree_map(lambda a: jnp.asarray(a, dtype=jnp.float64), x0)
     if settings.solver == "rk4":
-        runner = make_rk4_runner(vector_field, settings, t0, progress)
+        runner = make_rk4_runner(vector_field, settings, t0, progress, plan)
     else:
         runner = make_kvaerno5_runner(vector_field, settings, t0, progress)
     start = _time.perf_counter()

@@ -13,7 +13,8 @@ so the estimates, the strategy's state and the effort integral are integrated by
 same integrator as the plant (the effort then resolves the fast transient as
 accurately as the state does).
 
-A formation strategy provides ``references(t, x, accel) -> ((eta_r, eta_r_dot,
+A formation strategy provides ``plan(t)``, the time-only part of its references (the
+path's and the offsets' jets), and ``references(t, x, accel, plan) -> ((eta_r, eta_r_dot,
 eta_r_ddot), formation_dot)``; ``accel(ref)`` (given here) is the fleet's ``eta_ddot``
 under a candidate set of references, which leader-follower uses to give followers their
 leader's actual acceleration.
@@ -112,23 +113,33 @@ class ClosedLoop:
             out = dict(out, tau=out["tau"] + jnp.concatenate([f_body, jnp.zeros_like(f_body)], axis=-1))
         return out
 
-    def _references(self, t, x, params):
+    def plan(self, t):
+        """The time-only part of the vector field at ``t`` (s): the formation's plan.
+
+        :meth:`vector_field` computes it when not given; the RK4 engine evaluates it for
+        the three stage times of a step at once and passes it in, which saves the compiled
+        loop many small kernels (the result is the same).
+        """
+        return self.formation.plan(t)
+
+    def _references(self, t, x, params, plan=None):
         def accel(ref):
             tau = self._command(x, ref)["tau"]
             nu_dot = self.model.nu_dot(x["eta"], x["nu"], tau, params)
             eta_dot = kinematics.eta_dot(x["eta"], x["nu"], self.level)
             return jax.jvp(lambda e, n: kinematics.eta_dot(e, n, self.level), (x["eta"], x["nu"]), (eta_dot, nu_dot))[1]
 
-        return self.formation.references(t, x, accel)
+        return self.formation.references(t, x, accel, plan)
 
-    def vector_field(self, t, x, params=None):
+    def vector_field(self, t, x, params=None, plan=None):
         """``dx/dt`` for the state pytree ``x`` at time ``t`` (s).
 
         ``params`` (the plant's parameter pytree, default ``self.params``) is an explicit
-        argument so that a batch of plants is one ``jax.vmap``.
+        argument so that a batch of plants is one ``jax.vmap``. ``plan``: :meth:`plan` at
+        ``t`` if the caller has it (computed here otherwise).
         """
         params = self.params if params is None else params
-        ref, formation_dot = self._references(t, x, params)
+        ref, formation_dot = self._references(t, x, params, plan)
         out = self._command(x, ref)
         dx = {
             "eta": kinematics.eta_dot(x["eta"], x["nu"], self.level),
