@@ -81,7 +81,8 @@ def stays_level(model, eta0, nu0) -> bool:
     ``active_dofs``, so p and q never change) and every vehicle starts with
     phi = theta = p = q = 0: then phi_dot = theta_dot = 0 exactly (eq 7 at zero attitude).
     """
-    if 3 in model.active_dofs or 4 in model.active_dofs:
+    active = getattr(model, "active_dofs", range(6))  # a model that does not say moves all six
+    if 3 in active or 4 in active:
         return False
     return bool(np.all(np.asarray(eta0)[:, 3:5] == 0) and np.all(np.asarray(nu0)[:, 3:5] == 0))
 
