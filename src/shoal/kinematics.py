@@ -47,12 +47,9 @@ def attitude_trig(eta, level=False) -> AttitudeTrig:
     psi's cosine and sine are computed. The results are the same numbers the general
     form gives at zero attitude, with far fewer operations in the compiled loop.
     """
-    c_psi, s_psi = jnp.cos(eta[..., 5]), jnp.sin(eta[..., 5])
     if level:
-        return AttitudeTrig(1.0, 0.0, 1.0, 0.0, c_psi, s_psi, level=True)
-    attitude = eta[..., 3:5]
-    c, s = jnp.cos(attitude), jnp.sin(attitude)
-    return AttitudeTrig(c[..., 0], s[..., 0], c[..., 1], s[..., 1], c_psi, s_psi)
+        return AttitudeTrig(1.0, 0.0, 1.0, 0.0, jnp.cos(eta[..., 5]), jnp.sin(eta[..., 5]), level=True)
+    return _trig_of(eta[..., 3], eta[..., 4], eta[..., 5])
 
 
 def _trig_of(phi, theta, psi) -> AttitudeTrig:

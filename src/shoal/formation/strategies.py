@@ -140,13 +140,14 @@ class VirtualStructure(_Rigid):
         """The time-only part of the references: ``(eta_r, eta_r_dot, eta_r_ddot)`` at ``t``."""
         return time_jets(self.pose, t)
 
-    def references(self, t, x, accel, plan=None):
+    def references(self, t, x, accel, plan=None, eta_dot=None):
         """``((eta_r, eta_r_dot, eta_r_ddot), None)``: the pose of :meth:`pose`, differentiated exactly.
 
         ``plan``: :meth:`plan` at ``t`` if the caller has it already (the RK4 engine
-        evaluates it for all stage times at once).
+        evaluates it for all stage times at once). ``eta_dot``: the fleet's ``J(eta) nu``
+        if the caller has it (unused here).
         """
-        del x, accel
+        del x, accel, eta_dot
         return (self.plan(t) if plan is None else plan), None
 
     def neighbour_pairs(self):
@@ -185,16 +186,17 @@ class LeaderFollower(_Rigid):
         """The time-only part of the references: the virtual structure's jets at ``t``."""
         return time_jets(self._root_pose, t)
 
-    def references(self, t, x, accel, plan=None):
+    def references(self, t, x, accel, plan=None, eta_dot=None):
         """References level by level: roots from the plan, then each follower from its
         leader's actual pose, velocity and acceleration (``accel(ref)`` gives the fleet's
-        ``eta_ddot`` under a set of references). ``plan``: :meth:`plan` at ``t``, if known."""
+        ``eta_ddot`` under a set of references). ``plan``: :meth:`plan` at ``t``, and
+        ``eta_dot``: the fleet's ``J(eta) nu``, where the caller has them."""
         plan = self.plan(t) if plan is None else plan
         is_root = jnp.array([lead is None for lead in self.leaders])
         lead = jnp.array([i if lead is None else lead for i, lead in enumerate(self.leaders)])
         delta = jnp.asarray(self.offsets) - jnp.asarray(self.offsets)[lead]
         eta = x["eta"]
-        eta_dot = kinematics.eta_dot(eta, x["nu"])
+        eta_dot = kinematics.eta_dot(eta, x["nu"]) if eta_dot is None else eta_dot
 
         def follow(eta_l):
             p = eta_l[:, :3] + to_inertial(delta, eta_l[:, 5])
@@ -254,8 +256,12 @@ class Consensus(_Rigid):
         """The time-only part: jets of the centre ``c``, the turned offsets and psi at ``t``."""
         return time_jets(self.frame.path.position, t), time_jets(self._offsets_world, t), time_jets(self.frame.psi, t)
 
-    def references(self, t, x, accel, plan=None):
-        """References from the consensus state (module docstring); ``plan``: :meth:`plan` at ``t``, if known."""
+    def references(self, t, x, accel, plan=None, eta_dot=None):
+        """References from the consensus state (module docstring).
+
+        ``plan``: :meth:`plan` at ``t``, and ``eta_dot``: the fleet's ``J(eta) nu``, where
+        the caller has them.
+        """
         del accel
         n = self.n_vehicles
         lap = jnp.asarray(graphs.laplacian([list(e) for e in self.edges], n), dtype=jnp.float64)
@@ -265,7 +271,7 @@ class Consensus(_Rigid):
         o, o_dot, o_ddot = offsets
         psi, psi_dot, psi_ddot = heading
         p = x["eta"][:, :3]
-        p_dot = kinematics.eta_dot(x["eta"], x["nu"])[:, :3]
+        p_dot = (kinematics.eta_dot(x["eta"], x["nu"]) if eta_dot is None else eta_dot)[:, :3]
 
         def correction(zeta, centre):
             u = -self.gain * (lap @ zeta + b[:, None] * (zeta - centre[None]))

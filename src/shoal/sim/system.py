@@ -14,10 +14,11 @@ same integrator as the plant (the effort then resolves the fast transient as
 accurately as the state does).
 
 A formation strategy provides ``plan(t)``, the time-only part of its references (the
-path's and the offsets' jets), and ``references(t, x, accel, plan) -> ((eta_r, eta_r_dot,
-eta_r_ddot), formation_dot)``; ``accel(ref)`` (given here) is the fleet's ``eta_ddot``
-under a candidate set of references, which leader-follower uses to give followers their
-leader's actual acceleration.
+path's and the offsets' jets), and ``references(t, x, accel, plan, eta_dot) ->
+((eta_r, eta_r_dot, eta_r_ddot), formation_dot)``. ``eta_dot`` (given here, with this
+loop's kinematics) is the fleet's ``J(eta) nu``; ``accel(ref)`` (given here) is the
+fleet's ``eta_ddot`` under a candidate set of references, which leader-follower uses to
+give followers their leader's actual acceleration.
 """
 
 from __future__ import annotations
@@ -123,14 +124,18 @@ class ClosedLoop:
         """
         return self.formation.plan(t)
 
+    def _eta_dot(self, eta, nu):
+        return kinematics.eta_dot(eta, nu, self.level)
+
     def _references(self, t, x, params, plan=None):
+        eta_dot = self._eta_dot(x["eta"], x["nu"])
+
         def accel(ref):
             tau = self._command(x, ref)["tau"]
             nu_dot = self.model.nu_dot(x["eta"], x["nu"], tau, params)
-            eta_dot = kinematics.eta_dot(x["eta"], x["nu"], self.level)
-            return jax.jvp(lambda e, n: kinematics.eta_dot(e, n, self.level), (x["eta"], x["nu"]), (eta_dot, nu_dot))[1]
+            return jax.jvp(self._eta_dot, (x["eta"], x["nu"]), (eta_dot, nu_dot))[1]
 
-        return self.formation.references(t, x, accel, plan)
+        return self.formation.references(t, x, accel, plan, eta_dot)
 
     def vector_field(self, t, x, params=None, plan=None):
         """``dx/dt`` for the state pytree ``x`` at time ``t`` (s).
@@ -143,7 +148,7 @@ class ClosedLoop:
         ref, formation_dot = self._references(t, x, params, plan)
         out = self._command(x, ref)
         dx = {
-            "eta": kinematics.eta_dot(x["eta"], x["nu"], self.level),
+            "eta": self._eta_dot(x["eta"], x["nu"]),
             "nu": self.model.nu_dot(x["eta"], x["nu"], out["tau"], params),
             "alpha_hat": out["alpha_hat_dot"],
             "effort": jnp.sum(out["tau"] ** 2, axis=-1),
