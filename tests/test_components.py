@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from shoal.actuators import ACTUATORS
+from shoal.communication import LINKS
 from shoal.control import CONTROLLERS
 from shoal.environment import ENVIRONMENTS
 from shoal.errors import ScenarioError
@@ -27,6 +28,7 @@ from shoal.paths import PATHS
 from shoal.registry import Registry
 from shoal.runner import run
 from shoal.scenario import build, load, schema, to_toml, validate
+from shoal.sensing import SENSORS
 from shoal.sim.engine import SolverSettings
 from shoal.sim.solvers import SOLVERS
 from shoal.vehicles import MODELS
@@ -61,6 +63,8 @@ def _configs():
     out += [("force", n, c) for n, c in FORCES.items()]
     out += [("environment", n, c) for n, c in ENVIRONMENTS.items()]
     out += [("actuator", n, c) for n, c in ACTUATORS.items()]
+    out += [("sensing", n, c) for n, c in SENSORS.items()]
+    out += [("link", n, c) for n, c in LINKS.items()]
     return out
 
 
@@ -129,6 +133,11 @@ def _scenario_doc(role, name, duration=10.0):
         doc["environment"] = {"type": name}
     elif role == "solver":
         doc["simulation"]["solver"] = name
+    elif role == "sensing":
+        doc["sensing"] = {"type": name}
+    elif role == "link":  # links carry what a strategy's vehicles tell each other: a leader's pose
+        doc["formation"].update(strategy="leader_follower", leaders=[-1, 0, 1])
+        doc["communication"] = {"type": name}
     elif role == "actuator":
         owner = next((m for m in sorted(MODELS.names()) if MODELS[m].default_actuator == name), None)
         if owner is not None:  # a vehicle's own set (thrusters, fins) runs on that vehicle

@@ -93,7 +93,17 @@ class Strategy(ABC):
 
     @abstractmethod
     def references(self, t, x, accel, plan=None, eta_dot=None):
-        """``((eta_r, eta_r_dot, eta_r_ddot), state_dot)`` (see the module docstring)."""
+        """``((eta_r, eta_r_dot, eta_r_ddot), state_dot)`` (see the module docstring).
+
+        A strategy with :meth:`message_senders` also takes ``neighbours=``
+        (:class:`shoal.communication.base.Neighbours`) when the links are not perfect: what
+        each vehicle last heard from those it listens to, to be used instead of ``x``.
+        """
+
+    def message_senders(self) -> np.ndarray | None:
+        """``(N, K)``: the vehicles each vehicle listens to (indices, -1 for an unused slot), or
+        ``None`` for a strategy that needs no messages (a virtual structure)."""
+        return None
 
     @abstractmethod
     def neighbour_pairs(self) -> tuple:

@@ -256,11 +256,20 @@ class LeaderFollower(_Rigid):
         """The time-only part of the references: the virtual structure's jets at ``t``."""
         return time_jets(self._root_pose, t)
 
-    def references(self, t, x, accel, plan=None, eta_dot=None):
+    def message_senders(self):
+        """Each follower listens to its leader (one slot); a root to no one."""
+        return np.array([[-1 if lead is None else lead] for lead in self.leaders], dtype=int)
+
+    def references(self, t, x, accel, plan=None, eta_dot=None, neighbours=None):
         """References level by level: roots from the plan, then each follower from its
         leader's actual pose, velocity and acceleration (``accel(ref)`` gives the fleet's
         ``eta_ddot`` under a set of references). ``plan``: :meth:`plan` at ``t``, and
-        ``eta_dot``: the fleet's ``J(eta) nu``, where the caller has them."""
+        ``eta_dot``: the fleet's ``J(eta) nu``, where the caller has them.
+
+        With ``neighbours`` (imperfect links, :mod:`shoal.communication`) a follower uses
+        instead what it last heard from its leader: the pose and pose rate of the message (as
+        the link gives them, extrapolated over the message's age or held) and no acceleration;
+        all followers then use their messages at once, with no level-by-level pass."""
         plan = self.plan(t) if plan is None else plan
         is_root = jnp.array([lead is None for lead in self.leaders])
         lead = jnp.array([i if lead is None else lead for i, lead in enumerate(self.leaders)])
@@ -272,6 +281,13 @@ class LeaderFollower(_Rigid):
             p = eta_l[:, :3] + to_inertial(delta, eta_l[:, 5])
             zeros = jnp.zeros_like(eta_l[:, 0])
             return jnp.concatenate([p, jnp.stack([zeros, zeros, eta_l[:, 5]], axis=-1)], axis=-1)
+
+        if neighbours is not None:
+            el, eld = neighbours.eta[:, 0], neighbours.eta_dot[:, 0]
+            pose_f, vel_f = jax.jvp(follow, (el,), (eld,))
+            _, acc_f = jax.jvp(lambda e, ed: jax.jvp(follow, (e,), (ed,))[1], (el, eld), (eld, jnp.zeros_like(eld)))
+            heard = (pose_f, vel_f, acc_f)
+            return tuple(jnp.where(is_root[:, None], r_plan, r_f) for r_plan, r_f in zip(plan, heard)), None
 
         ref = plan
         for _ in range(self.depth):
@@ -340,11 +356,25 @@ class Consensus(_Rigid):
         """The time-only part: jets of the centre ``c``, the turned offsets and psi at ``t``."""
         return time_jets(self.frame.path.position, t), time_jets(self._offsets_world, t), time_jets(self.frame.psi, t)
 
-    def references(self, t, x, accel, plan=None, eta_dot=None):
+    def message_senders(self):
+        """Each vehicle listens to its graph neighbours (slots padded with -1 to the largest degree)."""
+        n = self.n_vehicles
+        nbrs = [[] for _ in range(n)]
+        for i, j in self.edges:
+            nbrs[i].append(j)
+            nbrs[j].append(i)
+        k = max(len(v) for v in nbrs)
+        return np.array([sorted(v) + [-1] * (k - len(v)) for v in nbrs], dtype=int)
+
+    def references(self, t, x, accel, plan=None, eta_dot=None, neighbours=None):
         """References from the consensus state (module docstring).
 
         ``plan``: :meth:`plan` at ``t``, and ``eta_dot``: the fleet's ``J(eta) nu``, where
-        the caller has them.
+        the caller has them. With ``neighbours`` (imperfect links, :mod:`shoal.communication`)
+        the neighbours' terms use what each vehicle last heard from them:
+        ``sum_j a_ij (zeta_i - zeta_j)`` becomes ``sum_j a_ij (zeta_i - zeta_hat_j)``,
+        ``zeta_hat_j = p_hat_j - R(chi) o_j`` from the message's position; the vehicle's own
+        ``zeta_i`` and the virtual leader stay as they are.
         """
         del accel
         n = self.n_vehicles
@@ -357,13 +387,29 @@ class Consensus(_Rigid):
         p = x["eta"][:, :3]
         p_dot = (kinematics.eta_dot(x["eta"], x["nu"]) if eta_dot is None else eta_dot)[:, :3]
 
-        def correction(zeta, centre):
-            u = -self.gain * (lap @ zeta + b[:, None] * (zeta - centre[None]))
+        def bounded(u):
             # Smoothly bounded: |correction| < max_speed however far apart the vehicles start.
             norm2 = jnp.sum(u * u, axis=-1, keepdims=True)
             return u * self.max_speed / jnp.sqrt(self.max_speed**2 + norm2)
 
-        corr, corr_dot = jax.jvp(correction, (p - o, c), (p_dot - o_dot, c_dot))
+        if neighbours is None:
+
+            def correction(zeta, centre):
+                return bounded(-self.gain * (lap @ zeta + b[:, None] * (zeta - centre[None])))
+
+            corr, corr_dot = jax.jvp(correction, (p - o, c), (p_dot - o_dot, c_dot))
+        else:
+            senders = jnp.asarray(np.maximum(self.message_senders(), 0))
+            valid = neighbours.valid[..., None]
+            degree = jnp.sum(neighbours.valid, axis=-1)[:, None]
+
+            def correction(zeta, centre, zeta_heard):
+                coupling = degree * zeta - jnp.sum(valid * zeta_heard, axis=1)
+                return bounded(-self.gain * (coupling + b[:, None] * (zeta - centre[None])))
+
+            heard = neighbours.eta[..., :3] - o[senders]
+            heard_dot = neighbours.eta_dot[..., :3] - o_dot[senders]
+            corr, corr_dot = jax.jvp(correction, (p - o, c, heard), (p_dot - o_dot, c_dot, heard_dot))
         r = x["formation"]
         r_dot = c_dot[None] + o_dot + corr
         r_ddot = c_ddot[None] + o_ddot + corr_dot

@@ -75,6 +75,14 @@ def bind_environment(scenario):
     return scenario.environment.bind(scenario.n_vehicles, max(settings.duration, settings.n_steps * settings.dt))
 
 
+def _bind_links(scenario, formation, n):
+    """The scenario's sampled link bound to who listens to whom, or ``None`` (perfect links)."""
+    link = scenario.communication
+    if link.message_period is None:
+        return None
+    return link.bind(formation.message_senders(), n)
+
+
 def build(scenario) -> Built:
     """Build the closed loop, the initial state and the solver settings of ``scenario``.
 
@@ -99,6 +107,9 @@ def build(scenario) -> Built:
         actuators=scenario.actuators.bind(model, params, n),
         kin=Kinematics(level=stays_level(model, eta0, nu0)),
         divergence_bound=scenario.simulation.divergence_bound,
+        sensing=scenario.sensing.bind(model, n) if scenario.sensing.period is not None else None,
+        links=_bind_links(scenario, formation, n),
+        dt=scenario.simulation.dt,
     )
     x0 = system.initial_state(eta0, nu0, controller.init_state(params, n, scenario.vehicle_initial()))
     return Built(

@@ -25,21 +25,25 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Discriminator, Field
 
 # Importing the packages registers the built-in components.
 import shoal.actuators
+import shoal.communication
 import shoal.control
 import shoal.environment
 import shoal.forces
 import shoal.formation.geometry
 import shoal.formation.strategies
 import shoal.paths
+import shoal.sensing
 from shoal import registry
 from shoal.actuators.base import ACTUATORS
+from shoal.communication.base import LINKS
 from shoal.config import Finite, NonNegative, first_error
 from shoal.control.base import CONTROLLERS
 from shoal.environment.base import ENVIRONMENTS
 from shoal.forces.base import FORCES
-from shoal.formation.base import GEOMETRIES, STRATEGIES
+from shoal.formation.base import GEOMETRIES, STRATEGIES, Strategy
 from shoal.kinematics import PITCH_SINGULARITY_COS
 from shoal.paths.base import PATHS
+from shoal.sensing.base import SENSORS
 from shoal.sim.engine import SolverSettings
 from shoal.vehicles.base import MODELS
 
@@ -220,6 +224,7 @@ class ScenarioBase(_Strict):
                 f"'{self.controller.name}' outputs {_demand_words(controller.output)}; choose an actuator set "
                 f"that takes {_demand_words(controller.output)} (or another controller)"
             )
+        _check_sampling_of(self)
         if demand != "force":
             on = [name for name in FORCES.names() if getattr(self, name).enabled]
             if on:
@@ -228,6 +233,27 @@ class ScenarioBase(_Strict):
                     f"'{self.actuators.type}' takes {_demand_words(demand)}; set {on[0]}.enabled = false"
                 )
         return self
+
+
+def _check_sampling_of(scenario) -> None:
+    """Sampled sensors and links fit the run: periods in whole steps, a strategy that listens."""
+    from shoal.sim.system import whole_steps
+
+    dt = scenario.simulation.dt
+    if scenario.sensing.period is not None:
+        whole_steps("sensing.sample_period", scenario.sensing.period, dt)
+    link = scenario.communication
+    if link.message_period is not None:
+        whole_steps("communication.period", link.message_period, dt)
+        if getattr(link, "delay", 0) > 0:
+            whole_steps("communication.delay", link.delay, dt)
+        strategy = STRATEGIES[scenario.formation.strategy]
+        if strategy.message_senders is Strategy.message_senders:
+            raise ValueError(
+                f"communication: strategy '{strategy.name}' exchanges no messages (its references need no other "
+                f"vehicle's state), so link '{link.type}' would change nothing; use leader_follower or consensus, "
+                "or remove [communication]"
+            )
 
 
 def _demand_words(demand: str) -> str:
@@ -277,6 +303,8 @@ TAG_KEYS = {
     "path": (("type", PATHS),),
     "environment": (("type", ENVIRONMENTS),),
     "actuators": (("type", ACTUATORS),),
+    "sensing": (("type", SENSORS),),
+    "communication": (("type", LINKS),),
     "formation": (("strategy", STRATEGIES), ("geometry", GEOMETRIES)),
 }
 
@@ -346,6 +374,20 @@ def scenario_model() -> type[ScenarioBase]:
             Field(
                 default_factory=lambda: ACTUATORS["ideal"](),
                 description="what turns the controller's demand into force (default: the vehicle model's own set)",
+            ),
+        ),
+        "sensing": (
+            union("sensing", "type", dict(SENSORS.items()), "perfect"),
+            Field(
+                default_factory=lambda: SENSORS["perfect"](),
+                description="what the controller knows of its own vehicle (default: the true state)",
+            ),
+        ),
+        "communication": (
+            union("communication", "type", dict(LINKS.items()), "perfect"),
+            Field(
+                default_factory=lambda: LINKS["perfect"](),
+                description="what vehicles know of each other (default: the true states, instantly)",
             ),
         ),
         "outputs": (Outputs, Field(default_factory=Outputs)),

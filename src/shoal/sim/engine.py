@@ -33,7 +33,7 @@ from pydantic import Field, field_validator, model_validator
 
 from shoal.config import Config, Positive
 from shoal.errors import DivergenceError, unknown_message
-from shoal.sim.solvers import SOLVERS, Carry, Solver, chunk_logs
+from shoal.sim.solvers import SOLVERS, Carry, Solver, apply_initial_update, chunk_logs
 
 jax.config.update("jax_enable_x64", True)
 # Equinox (under diffrax) reports its runtime checks through a host callback by default, and a
@@ -141,6 +141,7 @@ def _plan(system, x0, settings, t0):
     solver = settings.method
     m = chunk_logs(settings, _n_vehicles(x0), solver)
     x0 = jax.tree_util.tree_map(lambda a: jnp.asarray(a, dtype=jnp.float64), x0)
+    x0 = apply_initial_update(system, x0, t0)  # sensor samples and messages at t0 (if any)
     return solver, m, math.ceil(settings.n_logs / m), solver.make_advance(system, settings, t0, m), x0
 
 

@@ -122,6 +122,24 @@ def _flat_health(system, flat, x_like):
     return healthy
 
 
+def _discrete(system):
+    """``(every, update)``: a system's discrete events, every ``every`` steps, or ``(None, None)``.
+
+    A system with a piecewise-constant part (sampled sensors, message links) declares
+    ``update_every`` (steps of ``dt``) and ``update(i, t, x)``: the state after the events of
+    step ``i`` at time ``t``. The solvers call it at the end of every ``update_every``-th step
+    (the engine once at t0), and integrate the continuous part in between.
+    """
+    every = getattr(system, "update_every", None)
+    return (every, system.update) if every else (None, None)
+
+
+def apply_initial_update(system, x0, t0):
+    """``x0`` after the discrete events at t0 (step 0), for a system that has them."""
+    every, update = _discrete(system)
+    return x0 if every is None else update(0, t0, x0)
+
+
 class RK4(Solver):
     """Fixed-step classical Runge-Kutta; global error O(dt^4)."""
 
@@ -132,6 +150,7 @@ class RK4(Solver):
     def make_advance(self, system, settings, t0, m):
         dt, k, n = settings.dt, settings.log_every, settings.n_steps
         inputs = getattr(system, "inputs", None)
+        every, update = _discrete(system)
 
         def advance(carry, k0, args):
             # Inside the loop the state is one flat, component-major vector (see _FlatState).
@@ -151,10 +170,19 @@ class RK4(Solver):
                 stage = [jax.tree_util.tree_map(lambda leaf, s=s: leaf[s], p) for s in range(3)]
                 return rk4_step(f, t, z, dt, stage_args=stage)
 
+            def discrete(i, z):
+                # The discrete events (sensor samples, messages) that fall at the end of step i.
+                if every is None:
+                    return z
+                j = i + 1
+                return jax.lax.cond(
+                    j % every == 0, lambda zz: flat.pack(update(j, t0 + j * dt, flat.unpack(zz))), lambda zz: zz, z
+                )
+
             def step(i, c):
                 z, bad = c
                 live = (i < n) & (bad < 0)
-                z_new = jnp.where(live, rk4(t0 + i * dt, z), z)
+                z_new = jnp.where(live, discrete(i, rk4(t0 + i * dt, z)), z)
                 # On the first offence the offending state is kept (frozen) for the report.
                 bad = jnp.where(live & ~healthy(z_new), i + 1, bad)
                 return z_new, bad
@@ -192,6 +220,8 @@ class DiffraxSolver(Solver):
     def make_advance(self, system, settings, t0, m):
         import diffrax
 
+        if _discrete(system)[0] is not None:
+            return self._make_sampled_advance(system, settings, t0, m)
         ts = jnp.asarray(settings.log_times(t0))
         padded = jnp.concatenate([ts, jnp.full((m,), ts[-1])])  # the last chunk may run short
         method = getattr(diffrax, self.method)()
@@ -247,6 +277,92 @@ class DiffraxSolver(Solver):
                 return c, jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (m, *a.shape)), c.x)
 
             return jax.lax.cond(carry.bad < 0, solve, skip, carry)
+
+        return advance
+
+    def _make_sampled_advance(self, system, settings, t0, m):
+        """``advance`` for a system with discrete events (:func:`_discrete`).
+
+        The run is cut at every event step and every log step: sub-intervals of ``h = gcd(every,
+        log_every)`` steps of ``dt``. Each is one adaptive solve (its first step the last one's
+        average), then the events that fall at its end are applied, so a discontinuity of the
+        held signals never lies inside a solve and the step-size control never has to find it.
+        """
+        import diffrax
+
+        every, update = _discrete(system)
+        dt, n, k = settings.dt, settings.n_steps, settings.log_every
+        h = math.gcd(every, k)
+        q = k // h  # sub-intervals per log interval
+        method = getattr(diffrax, self.method)()
+
+        def advance(carry, k0, args):
+            flat = _FlatState(carry.x)
+            term = diffrax.ODETerm(lambda t, z, a: flat.pack(system.vector_field(t, flat.unpack(z), a)))
+            controller = diffrax.PIDController(
+                rtol=settings.rtol,
+                atol=settings.atol,
+                pcoeff=self.pcoeff,
+                icoeff=self.icoeff,
+                norm=lambda e: system.error_norm(flat.unpack(e)),
+            )
+
+            def sub(c, g):
+                # sub-interval g: steps [g h, (g + 1) h], clipped to the run's n steps
+                z, bad, failed, steps, rejected, dt_c = c
+                i_a, i_b = jnp.minimum(g * h, n), jnp.minimum((g + 1) * h, n)
+                live = (bad < 0) & ~failed & (i_b > i_a)
+
+                def solve(z):
+                    sol = diffrax.diffeqsolve(
+                        term,
+                        method,
+                        t0=t0 + i_a * dt,
+                        t1=t0 + i_b * dt,
+                        dt0=jnp.minimum(dt_c, (i_b - i_a) * dt),
+                        y0=z,
+                        args=args,
+                        saveat=diffrax.SaveAt(t1=True),
+                        stepsize_controller=controller,
+                        max_steps=settings.max_steps,
+                        throw=False,
+                    )
+                    z1 = sol.ys[-1]
+                    z1 = jax.lax.cond(
+                        i_b % every == 0,
+                        lambda zz: flat.pack(update(i_b, t0 + i_b * dt, flat.unpack(zz))),
+                        lambda zz: zz,
+                        z1,
+                    )
+                    acc = sol.stats["num_accepted_steps"]
+                    return (
+                        z1,
+                        sol.result != diffrax.RESULTS.successful,
+                        acc,
+                        sol.stats["num_rejected_steps"],
+                        jnp.where(acc > 0, (i_b - i_a) * dt / jnp.maximum(acc, 1), dt_c),
+                    )
+
+                def skip(z):
+                    zero = jnp.asarray(0, dtype=steps.dtype)
+                    return z, jnp.asarray(False), zero, zero, dt_c
+
+                z1, fail, acc, rej, dt_next = jax.lax.cond(live, solve, skip, z)
+                ok = _healthy(system, flat.unpack(z1))
+                log_index = g // q + 1  # the log sample at the end of this sub-interval's log interval
+                bad = jnp.where(live & (fail | ~ok), log_index, bad)
+                steps = steps + acc
+                failed = failed | (live & fail) | (steps > settings.max_steps)
+                return (z1, bad, failed, steps, rejected + rej, jnp.maximum(dt_next, 1e-12)), z1
+
+            def interval(c, j):
+                c, _ = jax.lax.scan(sub, c, j * q + jnp.arange(q))
+                return c, c[0]
+
+            c0 = (flat.pack(carry.x), carry.bad, carry.failed, carry.steps, carry.rejected, carry.dt)
+            (z, bad, failed, steps, rejected, dt_c), zs = jax.lax.scan(interval, c0, k0 + jnp.arange(m))
+            new = Carry(flat.unpack(z), bad.astype(jnp.int64), failed, steps, rejected, dt_c)
+            return new, jax.vmap(flat.unpack)(zs)
 
         return advance
 

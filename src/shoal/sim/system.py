@@ -12,9 +12,18 @@ The simulated state is one pytree, a dict of arrays with a leading vehicle axis:
   thrusts, fin angles; :mod:`shoal.actuators.base`)
 * ``effort``     (N,): running control effort, the integral of ||tau||^2 dt (N^2 s) of
   the delivered force
+* ``sensing``    the sampled sensors' discrete state (the held measurement, a navigation
+  filter's estimate; :mod:`shoal.sensing.base`), where they are sampled
+* ``links``      the communication links' discrete state (messages in flight, the last ones
+  received; :mod:`shoal.communication.base`), where links are sampled
 
 so every component's state and the effort integral are integrated by the same integrator
 as the plant (the effort then resolves the fast transient as accurately as the state).
+The ``sensing`` and ``links`` entries are *discrete*: their derivative is zero, and
+:meth:`ClosedLoop.update` changes them at their sample instants, which the engine calls at
+step boundaries (every :attr:`ClosedLoop.update_every` steps of ``dt``). The controller and
+the formation see the sensors' state (:meth:`ClosedLoop.seen`), the plant and the actuators
+the true one.
 
 A formation strategy provides ``plan(t)``, the time-only part of its references, and
 ``references(t, x, accel, plan, eta_dot) -> ((eta_r, eta_r_dot, eta_r_ddot), formation_dot)``.
@@ -35,6 +44,7 @@ control). The engine names no AUV quantity.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import jax
 import jax.numpy as jnp
@@ -42,6 +52,7 @@ import numpy as np
 
 from shoal import kinematics
 from shoal.actuators.ideal import Ideal
+from shoal.errors import ParameterError
 from shoal.kinematics import PITCH_SINGULARITY_COS
 from shoal.variables import Variable
 
@@ -91,6 +102,17 @@ def demand_variables() -> dict:
     return {"tau_cmd": Variable(TAU_UNITS, "body forces and moments the controller demands", ("nu_dof",))}
 
 
+def whole_steps(key: str, value: float, dt: float) -> int:
+    """``value / dt`` as a whole number of steps, or a one-line ParameterError naming ``key``."""
+    steps = round(value / dt)
+    if steps < 1 or abs(steps * dt - value) > 1e-9 * max(value, dt):
+        raise ParameterError(
+            f"{key} = {value:g} s is not a whole number of simulation.dt = {dt:g} s steps; "
+            f"make it a multiple of dt (e.g. {max(1, steps) * dt:g} s)"
+        )
+    return steps
+
+
 @dataclasses.dataclass(frozen=True)
 class ClosedLoop:
     """Plant ``model`` with per-vehicle ``params``, driven by ``controller`` along ``formation``.
@@ -113,12 +135,99 @@ class ClosedLoop:
     actuators: object = None
     kin: kinematics.Kinematics = dataclasses.field(default_factory=kinematics.Kinematics)
     divergence_bound: float = 1e6
+    sensing: object = None
+    links: object = None
+    dt: float | None = None
+
+    #: State entries changed only by :meth:`update` (zero derivative, no error control).
+    DISCRETE = ("sensing", "links")
+
+    def __post_init__(self):
+        periods = {}
+        if self._sensing_sampled:
+            periods["sensing.sample_period"] = self.sensing.period
+        if self._links_sampled:
+            periods["communication.period"] = self.links.message_period
+            if self.links.delay > 0:
+                periods["communication.delay"] = self.links.delay
+        if periods and self.dt is None:
+            raise ParameterError("a sampled sensor or link needs the step dt of the run (ClosedLoop(dt=...))")
+        steps = {key: whole_steps(key, value, self.dt) for key, value in periods.items()}
+        object.__setattr__(self, "_steps", steps)
+
+    @property
+    def _sensing_sampled(self) -> bool:
+        return self.sensing is not None and self.sensing.period is not None
+
+    @property
+    def _links_sampled(self) -> bool:
+        return self.links is not None and self.links.message_period is not None
+
+    @property
+    def update_every(self) -> int | None:
+        """Steps of ``dt`` between the instants at which :meth:`update` may change the state (the
+        greatest common divisor of the sensors' and links' periods and delay), or ``None`` when
+        nothing is sampled."""
+        if not self._steps:
+            return None
+        return math.gcd(*self._steps.values())
 
     # -- the dynamics ------------------------------------------------------------------
 
     @property
     def _actuators(self):
         return Ideal() if self.actuators is None else self.actuators
+
+    # -- what the controller and the formation see --------------------------------------
+
+    def seen(self, x):
+        """``x`` as the controller and the formation see it: pose and velocity from the sensors."""
+        if not self._sensing_sampled:
+            return x
+        eta, nu = self.sensing.seen(x.get("sensing"), x["eta"], x["nu"], self.kin)
+        return {**x, "eta": eta, "nu": nu}
+
+    def neighbours(self, t, x):
+        """What each vehicle knows of those it listens to
+        (:class:`~shoal.communication.base.Neighbours`), or ``None`` with perfect links."""
+        if not self._links_sampled:
+            return None
+        return self.links.neighbours(t, x["links"])
+
+    def update(self, i, t, x):
+        """The state after the discrete events at step ``i`` (time ``t``, s): a sensor sample,
+        a broadcast, an arrival, whichever fall on this step (integer step arithmetic, so they
+        land on the same steps whatever the solver). The engine calls it at t = 0 and after
+        every ``update_every`` steps."""
+        x = dict(x)
+        i = jnp.asarray(i)
+        if self._sensing_sampled:
+            every = self._steps["sensing.sample_period"]
+            x["sensing"] = jax.lax.cond(
+                i % every == 0,
+                lambda s: self.sensing.sample(i // every, t, s, x["eta"], x["nu"], self.kin),
+                lambda s: s,
+                x["sensing"],
+            )
+        if self._links_sampled:
+            period = self._steps["communication.period"]
+            delay = self._steps.get("communication.delay", 0)
+            seen = self.seen(x)
+            eta_dot = self.kin.eta_dot(seen["eta"], seen["nu"])
+            p_true = x["eta"][:, :3]
+            links = jax.lax.cond(
+                i % period == 0,
+                lambda s: self.links.send(i // period, t, s, seen["eta"], eta_dot, p_true),
+                lambda s: s,
+                x["links"],
+            )
+            x["links"] = jax.lax.cond(
+                (i >= delay) & ((i - delay) % period == 0),
+                lambda s: self.links.deliver(jnp.maximum(i - delay, 0) // period, s, p_true),
+                lambda s: s,
+                links,
+            )
+        return x
 
     def _command(self, t, x, ref, params):
         """The controller's output, its demand (``.tau``) with the external forces added.
@@ -164,15 +273,22 @@ class ClosedLoop:
         return self.formation.plan(t)
 
     def _references(self, t, x, params, plan=None):
-        eta_dot = self.kin.eta_dot(x["eta"], x["nu"])
+        """``((ref, formation_dot), seen eta_dot, nu_current)`` for the true state ``x``; the
+        formation sees :meth:`seen` and, with sampled links, :meth:`neighbours`."""
         nu_current = self._nu_current(t, x["eta"])
+        xs = self.seen(x)
+        eta_dot = self.kin.eta_dot(xs["eta"], xs["nu"])
 
         def accel(ref):
-            tau = self._deliver(t, x, self._command(t, x, ref, params).tau, nu_current)[0]
-            nu_dot = self.model.nu_dot(x["eta"], x["nu"], tau, params, nu_current)
-            return jax.jvp(self.kin.eta_dot, (x["eta"], x["nu"]), (eta_dot, nu_dot))[1]
+            # The fleet's acceleration under references ref, as the vehicles' own state
+            # estimates predict it (the true one with perfect sensors).
+            tau = self._deliver(t, xs, self._command(t, xs, ref, params).tau, nu_current)[0]
+            nu_dot = self.model.nu_dot(xs["eta"], xs["nu"], tau, params, nu_current)
+            return jax.jvp(self.kin.eta_dot, (xs["eta"], xs["nu"]), (eta_dot, nu_dot))[1]
 
-        return self.formation.references(t, x, accel, plan, eta_dot), eta_dot, nu_current
+        nb = self.neighbours(t, x)
+        extra = {} if nb is None else {"neighbours": nb}
+        return self.formation.references(t, xs, accel, plan, eta_dot, **extra), eta_dot, nu_current
 
     def vector_field(self, t, x, params=None, inputs=None):
         """``dx/dt`` for the state pytree ``x`` at time ``t`` (s).
@@ -183,10 +299,10 @@ class ClosedLoop:
         """
         params = self.params if params is None else params
         (ref, formation_dot), eta_dot, nu_current = self._references(t, x, params, inputs)
-        out = self._command(t, x, ref, params)
+        out = self._command(t, self.seen(x), ref, params)
         tau, actuators_dot, _ = self._deliver(t, x, out.tau, nu_current)
         dx = {
-            "eta": eta_dot,
+            "eta": eta_dot if not self._sensing_sampled else self.kin.eta_dot(x["eta"], x["nu"]),
             "nu": self.model.nu_dot(x["eta"], x["nu"], tau, params, nu_current),
             "effort": jnp.sum(tau**2, axis=-1),
         }
@@ -196,6 +312,9 @@ class ClosedLoop:
             dx["actuators"] = actuators_dot
         if formation_dot is not None:
             dx["formation"] = formation_dot
+        for key in self.DISCRETE:
+            if key in x:
+                dx[key] = jax.tree_util.tree_map(jnp.zeros_like, x[key])
         return dx
 
     def initial_state(self, eta0, nu0, controller_state=None):
@@ -210,6 +329,11 @@ class ClosedLoop:
         actuators = self._actuators.init_state(eta0.shape[0])
         if actuators is not None:
             x["actuators"] = jnp.asarray(actuators, dtype=jnp.float64)
+        if self._sensing_sampled:
+            x["sensing"] = self.sensing.init_state(x["eta"], x["nu"])
+        if self._links_sampled:
+            seen = self.seen(x)
+            x["links"] = self.links.init_state(seen["eta"], self.kin.eta_dot(seen["eta"], seen["nu"]), x["eta"][:, :3])
         return x
 
     # -- what the engine asks of a system ---------------------------------------------
@@ -269,9 +393,12 @@ class ClosedLoop:
 
         The running ``effort`` integral is a pure quadrature (nothing depends on it): it is
         integrated at the steps the dynamics need, at the same order, and left out of
-        step-size control, so it does not force smaller steps on the fast transient.
+        step-size control, so it does not force smaller steps on the fast transient. The
+        discrete entries (``sensing``, ``links``) do not change within a step and are left
+        out too (their zero errors would only dilute the mean).
         """
-        leaves = jax.tree_util.tree_leaves({k: v for k, v in scaled_error.items() if k != "effort"})
+        skip = ("effort", *ClosedLoop.DISCRETE)
+        leaves = jax.tree_util.tree_leaves({k: v for k, v in scaled_error.items() if k not in skip})
         flat = jnp.concatenate([jnp.ravel(leaf) for leaf in leaves])
         return jnp.sqrt(jnp.mean(flat * flat))
 
@@ -282,7 +409,7 @@ class ClosedLoop:
         params = self.params if params is None else params
         (ref, _), _, nu_current = self._references(t, x, params)
         eta_r, eta_r_dot, _ = ref
-        out = self._command(t, x, ref, params)
+        out = self._command(t, self.seen(x), ref, params)
         tau, _, actuator_signals = self._deliver(t, x, out.tau, nu_current)
         state = x.get("controller")
         diag = self.controller.diagnostics(x["eta"], x["nu"], state, ref, self.kin, params, out.signals)
@@ -292,6 +419,10 @@ class ClosedLoop:
         current = self._current(t, x["eta"])
         if current is not None:
             logged["current"] = current
+        if self._sensing_sampled:
+            logged.update(self.sensing.logged(x["sensing"]))
+        if self._links_sampled:
+            logged.update(self.links.logged(t, x["links"]))
         return logged
 
     def outputs_over_time(self, ts, xs, params=None):
@@ -300,14 +431,29 @@ class ClosedLoop:
 
     def constants(self) -> dict:
         """``{name: Constant}`` the Result records: the controller's, then the actuators'."""
-        return {**self.controller.constants(self.params), **self._actuators.constants()}
+        out = {**self.controller.constants(self.params), **self._actuators.constants()}
+        for part in (self.sensing, self.links):
+            if part is not None and hasattr(part, "constants"):
+                out.update(part.constants())
+        return out
 
     def variables(self) -> dict:
         """Declarations of every logged variable: the plant's, the current (with one), the actuators',
         the controller's."""
         demand = demand_variables() if self._actuators.demand == "force" else {}
         current = {"current": CURRENT_VARIABLE} if self.has_current else {}
-        return {**plant_variables(), **current, **demand, **self._actuators.variables(), **self.controller.variables()}
+        discrete = {}
+        for part in (self.sensing, self.links):
+            if part is not None and hasattr(part, "variables"):
+                discrete.update(part.variables())
+        return {
+            **plant_variables(),
+            **current,
+            **demand,
+            **self._actuators.variables(),
+            **discrete,
+            **self.controller.variables(),
+        }
 
     def logged(self, xs, outputs) -> dict:
         """``{name: array}`` of every declared variable from logged states and outputs."""
