@@ -139,3 +139,23 @@ def test_bad_robust_options_name_the_key(controller, expected):
     with pytest.raises(ScenarioError) as err:
         validate(doc)
     assert expected in str(err.value) and "\n" not in str(err.value)
+
+
+def test_the_result_records_the_projection_bounds_only_where_the_law_projects():
+    """``projection_lower``/``upper`` join the controller's constants (what result.nc stores) with the
+    configured bounds, in alpha's order; the plain law records none."""
+    from shoal.control.adaptive import PAPER_PROJECTION
+    from shoal.scenario.build import build
+
+    doc = tomllib.loads(to_toml(load("paper")))
+    doc["controller"] = {"name": "adaptive_projection"}
+    system = build(validate(doc)).system
+    consts = system.constants()
+    np.testing.assert_array_equal(consts["projection_lower"].values, PAPER_PROJECTION[0])
+    np.testing.assert_array_equal(consts["projection_upper"].values, PAPER_PROJECTION[1])
+    assert consts["projection_lower"].dims == ("param",)
+    assert consts["projection_lower"].coords["param"][0] == tuple(system.model.param_names)
+    doc["controller"] = {"name": "adaptive", "projection_lower": [1.0] * 8, "projection_upper": [1e4] * 8}
+    np.testing.assert_array_equal(build(validate(doc)).system.constants()["projection_upper"].values, 1e4)
+    doc["controller"] = {"name": "adaptive"}
+    assert not {"projection_lower", "projection_upper"} & set(build(validate(doc)).system.constants())

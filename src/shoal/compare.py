@@ -35,6 +35,11 @@ ROWS = (
     ("minimum separation (m)", ("min_separation_m",), "{:.4g}"),
     ("control effort (N^2 s)", ("control_effort_total_N2s",), "{:.4g}"),
     ("time with an actuator saturated (%)", ("actuator_saturation_percent",), "{:.3g}"),
+    ("parameter-estimate error, final, mean over vehicles (1)", ("parameter_error", "final_mean"), "{:.3g}"),
+    ("parameter-estimate error, adapted parameters, final, mean over vehicles (1)",
+     ("parameter_error_adapted", "final_mean"), "{:.3g}"),
+    ("parameter-estimate error, adapted parameters, RMS over run, mean over vehicles (1)",
+     ("parameter_error_adapted", "rms_over_run_mean"), "{:.3g}"),
     ("solver steps", ("steps",), "{:d}"),
     ("wall time, run (s)", ("wall_time_s",), "{:.3g}"),
 )

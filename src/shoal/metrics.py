@@ -15,7 +15,13 @@ Definitions (from the logged samples, so their time resolution is the log interv
   distance error stays within ``tolerance_m`` (default 0.05 m); ``None`` if it never settles;
 * control effort of vehicle i: ``integral ||tau_i||^2 dt`` (N^2 s), from the Result's
   ``control_effort``, which the solver integrates with the state;
-* minimum separation: the smallest distance between any two vehicles over the run (m).
+* minimum separation: the smallest distance between any two vehicles over the run (m);
+* parameter-estimate error of vehicle i, for a controller that logs estimates (``alpha_hat``,
+  with the plant's true ``alpha_true`` among the Result's constants):
+  ``r_i(t) = ||alpha_hat_i(t) - alpha_true_i|| / ||alpha_true_i||`` (dimensionless, Euclidean over
+  the parameters, each in its own units), at the end of the run and as its RMS over the logged
+  samples; over all parameters, and over the adapted ones only (``gamma_j > 0``: an entry with
+  Gamma_j = 0 stays at its initial value, so its error is set by the initial estimate, not the law).
 """
 
 from __future__ import annotations
@@ -188,6 +194,47 @@ def saturation_percent(ds: xr.Dataset) -> float:
     return float(100.0 * np.mean(np.any(sat.reshape(sat.shape[0], sat.shape[1], -1) > 0, axis=-1)))
 
 
+def parameter_error(ds: xr.Dataset, adapted_only: bool = False) -> np.ndarray | None:
+    """``(T, N)`` relative estimate error ``||alpha_hat - alpha_true|| / ||alpha_true||`` (1), or None.
+
+    None for a Result without estimates (no ``alpha_hat`` or no ``alpha_true``), and, with
+    ``adapted_only`` (only the parameters with ``gamma > 0``), when none is adapted; a vehicle whose
+    true parameters are all zero has no relative error and gets NaN.
+    """
+    if "alpha_hat" not in ds or "alpha_true" not in ds:
+        return None
+    est = np.asarray(ds["alpha_hat"].values, dtype=float)  # (T, N, P)
+    true = np.broadcast_to(np.asarray(ds["alpha_true"].values, dtype=float), est.shape[1:])
+    if adapted_only:
+        if "gamma" not in ds:
+            return None
+        keep = np.broadcast_to(np.asarray(ds["gamma"].values) > 0, est.shape[-1:])
+        if not np.any(keep):
+            return None
+        est, true = est[..., keep], true[..., keep]
+    scale = np.linalg.norm(true, axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(scale > 0, np.linalg.norm(est - true, axis=-1) / np.where(scale > 0, scale, 1.0), np.nan)
+
+
+def _parameter_summary(ds, adapted_only: bool) -> dict | None:
+    rel = parameter_error(ds, adapted_only)
+    if rel is None:
+        return None
+    final, rms = rel[-1], np.sqrt(np.mean(rel**2, axis=0))
+    n_params = ds.sizes["param"]
+    if adapted_only:
+        n_params = int(np.count_nonzero(np.broadcast_to(ds["gamma"].values > 0, (n_params,))))
+    number = lambda v: None if not np.isfinite(v) else float(v)
+    return {
+        "parameters": n_params,
+        "final_mean": number(np.mean(final)),
+        "final_max": number(np.max(final)),
+        "rms_over_run_mean": number(np.mean(rms)),
+        "rms_over_run_max": number(np.max(rms)),
+    }
+
+
 def compute(ds: xr.Dataset, tolerance_m: float = DEFAULT_TOLERANCE_M) -> dict:
     """All metrics as a JSON-ready dict."""
     t = ds["time"].values
@@ -245,6 +292,16 @@ def compute(ds: xr.Dataset, tolerance_m: float = DEFAULT_TOLERANCE_M) -> dict:
     }
     if all_pairs_note is not None:
         out["formation_error_all_pairs_note"] = all_pairs_note
+    out["parameter_error"] = _parameter_summary(ds, adapted_only=False)
+    out["parameter_error_adapted"] = _parameter_summary(ds, adapted_only=True)
+    if out["parameter_error"] is not None:
+        out["parameter_error_definition"] = (
+            "||alpha_hat - alpha_true|| / ||alpha_true|| per vehicle (1), at the end and RMS over the logged "
+            "samples, mean and max over vehicles; _adapted: over the parameters with gamma > 0 only"
+        )
+        final = parameter_error(ds)[-1]
+        for i, name in enumerate(names):
+            vehicles[name]["parameter_error_final"] = None if not np.isfinite(final[i]) else float(final[i])
     if "saturated" in ds:
         out["actuator_saturation_percent"] = saturation_percent(ds)
         out["actuator_saturation_definition"] = (

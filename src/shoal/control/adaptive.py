@@ -372,6 +372,19 @@ class AdaptiveController(Controller):
                 coords,
             ),
             "gamma": Constant(np.asarray(self.gains.Gamma), "1", "diag Gamma", ("param",), coords),
+            **self._projection_constants(units, coords),
+        }
+
+    def _projection_constants(self, units, coords) -> dict:
+        """``projection_lower``/``projection_upper`` (param,) when the projection is on, else nothing."""
+        if self.robust.lower is None:
+            return {}
+        unit_text = "; ".join(f"{p}: {u}" for p, u in zip(self.model.param_names, units, strict=True))
+        return {
+            f"projection_{side}": Constant(
+                np.asarray(bound, dtype=float), unit_text, f"{side} bound of the projected estimates", ("param",), coords
+            )
+            for side, bound in (("lower", self.robust.lower), ("upper", self.robust.upper))
         }
 
     def lyapunov(self, s, alpha_hat, alpha_true, inertia_diag):
