@@ -76,3 +76,26 @@ def test_compare_rejects_bad_input(tmp_path):
     res = runner.invoke(app, ["compare", "paper", "paper", "--out", str(tmp_path / "o")])
     assert res.exit_code != 0 and "share the label" in res.output
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.slow
+def test_compare_writes_the_traces_and_the_estimates_only_when_a_run_has_them(tmp_path):
+    """A controller with estimates gives compare_estimates.png; comparing controllers without estimates
+    into the same folder writes none and removes the older one (it would describe other runs)."""
+    out = tmp_path / "cmp"
+    args = ["compare", "paper", "--duration", "2", "--out", str(out)]
+    res = runner.invoke(app, [*args, "-c", "adaptive_projection", "-c", "pd"])
+    assert res.exit_code == 0, res.output
+    for name in ("compare.png", "compare_traces.png", "compare_estimates.png"):
+        assert (out / name).read_bytes()[:4] == b"\x89PNG"
+    rows = {r[0]: r[1:] for r in csv.reader((out / "compare.csv").read_text().splitlines())}
+    m = json.loads((out / "paper-adaptive_projection" / "metrics.json").read_text())
+    assert rows["parameter-estimate error, final, mean over vehicles (1)"] == [
+        f"{m['parameter_error']['final_mean']:.3g}", "-"
+    ]
+    # the paper's start: alpha_hat(0) = alpha / 2, so the error starts at 1/2 and the adaptation moves it
+    assert 0.0 < m["parameter_error"]["final_mean"] < 1.0
+    res = runner.invoke(app, [*args, "-c", "pd", "-c", "computed_torque"])
+    assert res.exit_code == 0, res.output
+    assert (out / "compare_traces.png").exists() and not (out / "compare_estimates.png").exists()
+    assert "compare_estimates.png" in res.output  # said so

@@ -70,7 +70,9 @@ SHOAL_FIGURES = (
 #: The files of a run's result (besides its figures).
 RESULT_FILES = ("result.nc", "metrics.json", "scenario.toml")
 #: The files ``shoal compare`` writes beside the runs' folders.
-COMPARE_FILES = ("compare.csv", "compare.md", "compare.png")
+#: What ``shoal compare`` writes beside the runs' folders (``compare_estimates.png`` only when some run
+#: has parameter estimates; an older one is removed when none has).
+COMPARE_FILES = ("compare.csv", "compare.md", "compare.png", "compare_traces.png", "compare_estimates.png")
 #: Longest slug (folder name) made from a scenario name.
 SLUG_LIMIT = 80
 
@@ -664,7 +666,9 @@ def compare(
     """Run several scenarios (or one under several strategies or controllers) and compare their metrics.
 
     Prints the metrics side by side and writes OUT/compare.csv, OUT/compare.md,
-    OUT/compare.png (trajectories and formation error overlaid) and each run's
+    OUT/compare.png (trajectories and formation error overlaid), OUT/compare_traces.png
+    (tracking error, force and moment), OUT/compare_estimates.png (parameter estimates, when
+    a run has them) and each run's
     result.nc, metrics.json and scenario.toml under OUT/<run label>/.
     """
     with _guard():
@@ -711,9 +715,9 @@ def compare(
                 results.append(ds)
                 all_metrics.append(m)
             rows = cmp.table_rows(labels, all_metrics)
-            _write_comparison(staging, rows, results, labels)
-            files += list(COMPARE_FILES)
-            replaced, _ = stage.publish(files)
+            written = _write_comparison(staging, rows, results, labels)
+            files += written
+            replaced, removed = stage.publish(files, stale=[f for f in COMPARE_FILES if f not in written])
         except BaseException:
             stage.discard()
             raise
@@ -726,21 +730,25 @@ def compare(
         for row in rows[1:]:
             table.add_row(*(Text(cell) for cell in row))
         _console().print(table)
-        _report(replaced, [], out, [])
+        _report(replaced, removed, out, [])
 
 
-def _write_comparison(out_dir: Path, rows, results, labels) -> None:
+def _write_comparison(out_dir: Path, rows, results, labels) -> list[str]:
+    """Write the comparison's files (:data:`COMPARE_FILES`) into ``out_dir``; return the names written."""
     from shoal import compare as cmp
-    from shoal.plots.compare import write_overlay
+    from shoal.plots.compare import write_estimates, write_overlay, write_traces
     from shoal.sim.result import write_atomic
 
     try:
         write_atomic(out_dir / "compare.csv", lambda p: p.write_text(cmp.to_csv(rows), encoding="utf-8"))
         write_atomic(out_dir / "compare.md", lambda p: p.write_text(cmp.to_markdown(rows), encoding="utf-8"))
         write_overlay(results, labels, out_dir / "compare.png")
+        write_traces(results, labels, out_dir / "compare_traces.png")
+        estimates = write_estimates(results, labels, out_dir / "compare_estimates.png")
     except OSError as exc:
         raise OutputError(f"cannot write the comparison: {exc.strerror or exc}") from None
     _checkpoint()
+    return [name for name in COMPARE_FILES if name != "compare_estimates.png" or estimates is not None]
 
 
 @app.command()
