@@ -226,7 +226,7 @@ def _clip_to_reference(ax, lo: float, hi: float, extents) -> None:
     pad = 0.05 * (y_hi - y_lo)
     ax.set_ylim(y_lo - pad, y_hi + pad)
     notes = [f"{label} spans {e_lo:.3g} to {e_hi:.3g}" for label, e_lo, e_hi in extents if e_lo < y_lo or e_hi > y_hi]
-    ax.text(0.98, 0.97, "off scale: " + "; ".join(notes), transform=ax.transAxes, ha="right", va="top",
+    ax.text(0.98, 0.97, "off scale:\n" + "\n".join(notes), transform=ax.transAxes, ha="right", va="top",
             fontsize=7, bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none"}, gid="off-scale")
 
 
