@@ -69,7 +69,6 @@ SHOAL_FIGURES = (
 )
 #: The files of a run's result (besides its figures).
 RESULT_FILES = ("result.nc", "metrics.json", "scenario.toml")
-#: The files ``shoal compare`` writes beside the runs' folders.
 #: What ``shoal compare`` writes beside the runs' folders (``compare_estimates.png`` only when some run
 #: has parameter estimates; an older one is removed when none has).
 COMPARE_FILES = ("compare.csv", "compare.md", "compare.png", "compare_traces.png", "compare_estimates.png")
@@ -668,8 +667,8 @@ def compare(
     Prints the metrics side by side and writes OUT/compare.csv, OUT/compare.md,
     OUT/compare.png (trajectories and formation error overlaid), OUT/compare_traces.png
     (tracking error, force and moment), OUT/compare_estimates.png (parameter estimates, when
-    a run has them) and each run's
-    result.nc, metrics.json and scenario.toml under OUT/<run label>/.
+    a run has them) and each run's result.nc, metrics.json and scenario.toml under
+    OUT/<run label>/.
     """
     with _guard():
         _import_heavy(figures=True)
