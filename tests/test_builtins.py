@@ -25,7 +25,8 @@ THRESHOLDS = {
     "transect_line": (0.05, 60.0),
     "remus_survey": (1.5, 150.0),
     "bluerov2_helix": (0.01, 60.0),
-    "paper_realistic": (0.05, 300.0),
+    "paper_realistic": (8.0, 300.0),
+    "paper_realistic_links": (8.0, 300.0),
 }
 RUNNABLE = tuple(THRESHOLDS)
 MIN_SEPARATION_M = 0.5
@@ -41,7 +42,8 @@ def results():
 
 def test_builtin_names():
     names = builtin_names()
-    assert {"paper", "wedge_survey", "helix_ring", "transect_line", "bluerov2_helix", "remus_survey", "paper_realistic"} <= set(names)
+    assert {"paper", "wedge_survey", "helix_ring", "transect_line", "bluerov2_helix", "remus_survey", "paper_realistic",
+            "paper_realistic_links"} <= set(names)
     assert names == sorted(names)
 
 

@@ -159,3 +159,71 @@ def test_the_result_records_the_projection_bounds_only_where_the_law_projects():
     np.testing.assert_array_equal(build(validate(doc)).system.constants()["projection_upper"].values, 1e4)
     doc["controller"] = {"name": "adaptive"}
     assert not {"projection_lower", "projection_upper"} & set(build(validate(doc)).system.constants())
+
+
+def _noisy_paper_on_reference(controller, duration):
+    """paper_realistic (limits, Gauss-Markov current, 10 Hz sensor noise) started on the references,
+    so that what the estimates do comes from the noise and the disturbance, not the transient."""
+    doc = tomllib.loads(to_toml(load("paper_realistic")))
+    doc["simulation"].update(duration=duration, solver="rk4", dt=0.01, log_every=1000)
+    for i, v in enumerate(doc["vehicles"]):
+        v["eta0"] = [0.0, 10.0 * (i + 1), 10.0, 0.0, 0.0, np.pi / 3]
+    doc["controller"] = {**doc["controller"], **controller}
+    return run(validate(doc))
+
+
+@pytest.mark.slow
+def test_over_ten_thousand_seconds_of_noise_the_plain_law_drifts_and_projection_holds():
+    def est_error(ds, until):
+        keep = ds.time.values <= until
+        a, true = ds["alpha_hat"].values[keep], ds["alpha_true"].values[None]
+        return float(np.max(np.abs(a - true) / true))
+
+    plain = _noisy_paper_on_reference({"name": "adaptive"}, 10_000.0)
+    projected = _noisy_paper_on_reference({"name": "adaptive_projection"}, 10_000.0)
+    # measured: the plain law's largest relative estimate error 9.1e3 at 300 s, 5.8e4 at 1000 s,
+    # 2.9e5 at 3000 s, 1.6e6 at 10 000 s: it grows without bound, about linearly in time
+    drift = [est_error(plain, t) for t in (1000.0, 3000.0, 10_000.0)]
+    assert drift[0] > 1e4 and drift[1] > 2.5 * drift[0] and drift[2] > 2.5 * drift[1]
+    # projection: every estimate inside [alpha / 4, 4 alpha] for the whole run
+    from shoal.control.adaptive import PAPER_PROJECTION
+
+    a = projected["alpha_hat"].values
+    assert np.all(a >= np.asarray(PAPER_PROJECTION[0])) and np.all(a <= np.asarray(PAPER_PROJECTION[1]))
+    # and the fleet tracks within 1 m after the first 100 s (measured 0.73 m; the plain law 44 m)
+    after = projected.time.values > 100.0
+    err = np.linalg.norm(projected.eta.values[after][..., :3] - projected.eta_ref.values[after][..., :3], axis=-1)
+    assert err.max() < 1.0
+    err_plain = np.linalg.norm(plain.eta.values[after][..., :3] - plain.eta_ref.values[after][..., :3], axis=-1)
+    assert err_plain.max() > 10.0
+
+
+@pytest.mark.slow
+def test_projection_keeps_paper_realistic_within_a_metre_where_the_plain_law_drifts():
+    # the built-in's description: "< 8 m after 300 s ... under -c adaptive_projection < 1 m"
+    from shoal.compare import with_controller
+    from shoal.metrics import formation_error
+
+    ds = run(with_controller(load("paper_realistic"), "adaptive_projection"))
+    _, worst = formation_error(ds)
+    assert worst[ds.time.values > 300.0].max() < 1.0  # measured 0.66 m (the plain law 4.8 m)
+    from shoal.control.adaptive import PAPER_PROJECTION
+
+    # the adaptive solver keeps the smooth projection's bounds to its tolerance
+    assert np.all(ds["alpha_hat"].values <= np.asarray(PAPER_PROJECTION[1]) * (1 + 1e-6))
+
+
+def test_rk4_keeps_projected_estimates_inside_their_bounds_through_the_saturated_transient():
+    # one RK4 step of the transient's update jumps past a bound (measured: m11 at -2.6e3 kg with
+    # only the smooth projection); the projected integrator puts it back after every step
+    doc = tomllib.loads(to_toml(load("paper_realistic")))
+    doc["simulation"].update(duration=20.0, solver="rk4", dt=0.01, log_every=1)
+    doc.pop("sensing")
+    doc["controller"] = {**doc["controller"], "name": "adaptive_projection"}
+    ds = run(validate(doc))
+    from shoal.control.adaptive import PAPER_PROJECTION
+
+    a = ds["alpha_hat"].values
+    lo, hi = np.asarray(PAPER_PROJECTION[0]), np.asarray(PAPER_PROJECTION[1])
+    assert np.all(a >= lo) and np.all(a <= hi)
+    assert np.any(np.isclose(a, hi) | np.isclose(a, lo))  # the bounds are reached: the test bites

@@ -293,6 +293,27 @@ class AdaptiveController(Controller):
                 )
         return {"alpha_hat": alpha_hat}
 
+    @property
+    def constrains_state(self) -> bool:
+        """Whether :meth:`constrain_state` does anything (projection is on)."""
+        return self.robust.lower is not None
+
+    def constrain_state(self, state):
+        """The state with every estimate clipped into the projection bounds (a no-op without them).
+
+        The smooth projection (:func:`shoal.control.robust.smooth_projection`) keeps the exact
+        solution inside the bounds, and an adaptive solver's solution to its tolerance. A fixed
+        step does not: one RK4 step of a large update (a saturated transient, sensor noise
+        multiplied by Lambda and Gamma) can jump past a bound, and the projection then only stops
+        the estimate from going further. The RK4 solver therefore applies this after every step
+        (:meth:`shoal.sim.system.ClosedLoop.constrain`), the projected form of the integrator,
+        which changes nothing while the estimates are inside.
+        """
+        if self.robust.lower is None:
+            return state
+        lo, hi = jnp.asarray(self.robust.lower), jnp.asarray(self.robust.upper)
+        return {**state, "alpha_hat": jnp.clip(state["alpha_hat"], lo, hi)}
+
     def reference_velocity(self, eta, nu, ref, kin=None):
         """``(e_p, nu_r, nu_r_dot)``, each ``(N, 6)``, from the pose and reference.
 

@@ -151,6 +151,7 @@ class RK4(Solver):
         dt, k, n = settings.dt, settings.log_every, settings.n_steps
         inputs = getattr(system, "inputs", None)
         every, update = _discrete(system)
+        constrains = bool(getattr(system, "constrains", False))
 
         def advance(carry, k0, args):
             # Inside the loop the state is one flat, component-major vector (see _FlatState).
@@ -165,10 +166,13 @@ class RK4(Solver):
 
             def rk4(t, z):
                 if inputs is None:
-                    return rk4_step(f, t, z, dt)
-                p = jax.vmap(inputs)(jnp.stack([t, t + 0.5 * dt, t + dt]))  # the three stage times at once
-                stage = [jax.tree_util.tree_map(lambda leaf, s=s: leaf[s], p) for s in range(3)]
-                return rk4_step(f, t, z, dt, stage_args=stage)
+                    z = rk4_step(f, t, z, dt)
+                else:
+                    p = jax.vmap(inputs)(jnp.stack([t, t + 0.5 * dt, t + dt]))  # the three stage times at once
+                    stage = [jax.tree_util.tree_map(lambda leaf, s=s: leaf[s], p) for s in range(3)]
+                    z = rk4_step(f, t, z, dt, stage_args=stage)
+                # a state kept in a set (projected estimates) is put back into it after the step
+                return flat.pack(system.constrain(flat.unpack(z))) if constrains else z
 
             def discrete(i, z):
                 # The discrete events (sensor samples, messages) that fall at the end of step i.

@@ -178,6 +178,18 @@ class ClosedLoop:
     def _actuators(self):
         return Ideal() if self.actuators is None else self.actuators
 
+    @property
+    def constrains(self) -> bool:
+        """Whether :meth:`constrain` changes anything (a controller that keeps its state in a set)."""
+        return bool(getattr(self.controller, "constrains_state", False))
+
+    def constrain(self, x):
+        """``x`` with the controller's state put back into its admissible set (the adaptive law's
+        projection bounds); fixed-step solvers apply it after every step."""
+        if not self.constrains or "controller" not in x:
+            return x
+        return {**x, "controller": self.controller.constrain_state(x["controller"])}
+
     # -- what the controller and the formation see --------------------------------------
 
     def seen(self, x):
