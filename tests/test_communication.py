@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import jax
 import numpy as np
 import pytest
 
@@ -135,3 +136,23 @@ def test_bad_communication_tables_get_one_line_errors(strategy, link, message):
     with pytest.raises(ScenarioError) as info:
         validate(doc, "test")
     assert message in str(info.value) and "\n" not in str(info.value)
+
+
+def test_a_delay_of_too_many_periods_is_refused_before_anything_runs():
+    from shoal.scenario.preflight import preflight
+
+    sc = validate(_doc(link={"type": "acoustic", "period": 0.02, "delay": 100.0}), "test")
+    with pytest.raises(ScenarioError, match=r"communication.delay = 100 s is 5000 periods of 0.02 s"):
+        preflight(sc)
+
+
+def test_the_log_estimate_counts_the_links_and_sensors_state():
+    from shoal.scenario.preflight import estimate
+
+    plain = estimate(validate(_doc(), "t"))["floats"]
+    linked = validate(_doc(link={"type": "acoustic", "period": 0.5, "delay": 1.2}), "t")
+    # three broadcasts in flight (16 floats each) and one sender slot (15) per vehicle
+    assert estimate(linked)["floats"] == plain + 3 * 16 + 15
+    b = build(linked)
+    leaves = [np.asarray(a) for a in jax.tree_util.tree_leaves(b.x0["links"])]
+    assert sum(a.size for a in leaves) == 3 * (3 * 16 + 15)  # the state itself: 13 floats and 2 counters per slot

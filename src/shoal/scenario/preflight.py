@@ -49,20 +49,54 @@ def _size(n_bytes: float) -> str:
     return f"{n_bytes / 1024:.3g} KiB"
 
 
+#: Most broadcasts per sender a link may hold in flight (``floor(delay / period) + 1``).
+MAX_MESSAGES_IN_FLIGHT = 1000
+
+
+def messages_in_flight(scenario) -> int:
+    """Broadcasts per sender the link's ring buffer holds (0 for a perfect link)."""
+    link = getattr(scenario, "communication", None)
+    if link is None or link.message_period is None:
+        return 0
+    return math.floor(getattr(link, "delay", 0.0) / link.message_period + 1e-9) + 1
+
+
+def discrete_floats_per_vehicle(scenario) -> int:
+    """float64 values per vehicle of the sampled sensors' and links' state, logged with the rest."""
+    floats = 0
+    sensing = getattr(scenario, "sensing", None)
+    if sensing is not None and sensing.period is not None:
+        floats += 12 + (30 if getattr(sensing, "filter", "none") == "kalman" else 0)
+    depth = messages_in_flight(scenario)
+    if depth:
+        f = scenario.formation
+        senders = 1
+        if hasattr(f, "edges"):  # consensus: each vehicle listens to its graph neighbours
+            degree = [0] * scenario.n_vehicles
+            for i, j in f.edges(scenario.n_vehicles):
+                degree[i] += 1
+                degree[j] += 1
+            senders = max(degree)
+        floats += 16 * depth + 15 * senders
+    return floats
+
+
 def estimate(scenario) -> dict:
     """Steps, logged samples and log bytes of ``scenario`` (floats, so nothing overflows)."""
     sim = scenario.simulation
     steps = sim.duration / sim.dt  # inf for a subnormal dt: refused, never converted to int
     samples = steps / sim.log_every + 2 if math.isfinite(steps) else math.inf
-    log_bytes = samples * scenario.n_vehicles * FLOATS_PER_VEHICLE_SAMPLE * 8
-    return {"steps": steps, "samples": samples, "log_bytes": log_bytes}
+    floats = FLOATS_PER_VEHICLE_SAMPLE + discrete_floats_per_vehicle(scenario)
+    log_bytes = samples * scenario.n_vehicles * floats * 8
+    return {"steps": steps, "samples": samples, "log_bytes": log_bytes, "floats": floats}
 
 
 def preflight(scenario, *, memory_budget: int | None = None) -> None:
     """Raise :class:`ScenarioError` if ``scenario`` asks for more than the engine can do.
 
     Uses only ``scenario.simulation.{duration, dt, log_every, solver, rtol, atol, max_steps}``,
-    ``scenario.n_vehicles`` and, where present, ``formation.pairs`` and the vehicle names.
+    ``scenario.n_vehicles`` and, where present, ``formation.pairs``, the vehicle names and the
+    sampled sensors' and links' state (:func:`discrete_floats_per_vehicle`, the messages in flight).
     ``memory_budget`` (bytes) defaults to :func:`memory_budget_bytes`.
     """
     sim = scenario.simulation
@@ -74,11 +108,19 @@ def preflight(scenario, *, memory_budget: int | None = None) -> None:
             f"simulation: duration / dt = {sim.duration:g} s / {sim.dt:g} s is {count}, more than the "
             f"{MAX_STEPS:.0e} Shoal runs; raise simulation.dt or shorten simulation.duration"
         )
+    in_flight = messages_in_flight(scenario)
+    if in_flight > MAX_MESSAGES_IN_FLIGHT:
+        link = scenario.communication
+        raise ScenarioError(
+            f"communication.delay = {link.delay:g} s is {in_flight - 1} periods of {link.message_period:g} s: more "
+            f"than the {MAX_MESSAGES_IN_FLIGHT} messages per sender Shoal keeps in flight; shorten "
+            "communication.delay or lengthen communication.period"
+        )
     budget = memory_budget_bytes() if memory_budget is None else memory_budget
     if est["log_bytes"] > budget:
         raise ScenarioError(
             f"simulation: the log would hold {est['samples']:.3g} samples x {scenario.n_vehicles} vehicles x "
-            f"{FLOATS_PER_VEHICLE_SAMPLE} floats = {_size(est['log_bytes'])}, more than the {_size(budget)} "
+            f"{est['floats']} floats = {_size(est['log_bytes'])}, more than the {_size(budget)} "
             f"memory budget; raise simulation.log_every (now {sim.log_every}) or shorten simulation.duration "
             f"(now {sim.duration:g} s)"
         )
