@@ -81,6 +81,7 @@ def test_seeded_links_reproduce_bit_for_bit_and_two_seeds_differ():
     assert np.abs(runs[0]["eta"].values - runs[2]["eta"].values).max() > 1e-6
 
 
+@pytest.mark.slow
 def test_messages_beyond_range_never_arrive():
     # the fleet's slots are 10 m apart: a 5 m range hears nothing, a 15 m range hears every neighbour
     short = run(validate(_doc(link={"type": "acoustic", "period": 0.5, "max_range": 5.0}, duration=10.0), "t"))
@@ -108,6 +109,7 @@ def test_an_ideal_acoustic_link_converges_to_perfect_communication():
     assert errs["leader_follower"][1] < 0.7 * errs["leader_follower"][0], errs
 
 
+@pytest.mark.slow
 def test_delay_and_loss_cost_formation_accuracy():
     def formation_rms(link):
         ds = run(validate(_doc("consensus", link, duration=60.0), "t"))

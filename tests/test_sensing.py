@@ -66,6 +66,7 @@ def test_the_measurement_is_held_between_samples_and_taken_at_the_sample_instant
     assert not np.array_equal(ds["eta_meas"].values, ds["eta"].values)
 
 
+@pytest.mark.slow
 def test_zero_noise_sampling_converges_to_perfect_sensing_as_the_period_shrinks():
     ref = _run(duration=30.0, dt=0.005, log_every=20)
     errs = []
@@ -76,6 +77,7 @@ def test_zero_noise_sampling_converges_to_perfect_sensing_as_the_period_shrinks(
     assert errs[0] / errs[1] == pytest.approx(2, rel=0.3) and errs[1] / errs[2] == pytest.approx(2, rel=0.3)
 
 
+@pytest.mark.slow
 def test_seeded_noise_reproduces_bit_for_bit_and_two_seeds_differ():
     a = _run(duration=10.0, sensing={"type": "noisy", "seed": 1})
     b = _run(duration=10.0, sensing={"type": "noisy", "seed": 1})
