@@ -20,6 +20,7 @@ What it guarantees (the README's "What Shoal guarantees on bad input and interru
 from __future__ import annotations
 
 import contextlib
+import gc
 import json
 import os
 import re
@@ -103,6 +104,11 @@ def _console(stderr: bool = False):
 # -- interruption -------------------------------------------------------------------------------
 
 
+#: Set by a command that finished with nothing left to clean up (its files are closed and renamed into
+#: place, it started no process and left no thread running): :func:`main` then exits at once.
+_QUICK_EXIT = False
+
+
 class _Interrupt:
     seen = False  # a SIGINT arrived (even if the KeyboardInterrupt it raised was swallowed)
     deferred = 0  # > 0 inside a section that must finish (swapping outputs in, cleaning up)
@@ -168,18 +174,30 @@ def _sigint_held():
 
 
 def _import_heavy(figures: bool = False) -> None:
-    """Import the numerical stack with SIGINT held, then act on an interrupt that arrived meanwhile."""
-    with _sigint_held():
-        import h5netcdf  # noqa: F401
-        import jax  # noqa: F401
+    """Import the numerical stack with SIGINT held, then act on an interrupt that arrived meanwhile.
 
-        import shoal.metrics
-        import shoal.runner
-        import shoal.scenario  # noqa: F401
+    The garbage collector is paused while importing, and the modules' objects are then moved out of
+    its reach (``gc.freeze``): otherwise every later collection walks the hundreds of thousands of
+    objects that jax, xarray and matplotlib create at import (about 0.4 s of a paper run).
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        with _sigint_held():
+            import h5netcdf  # noqa: F401
+            import jax  # noqa: F401
 
-        if figures:
-            import matplotlib.backends.backend_agg
-            import matplotlib.figure  # noqa: F401
+            import shoal.metrics
+            import shoal.runner
+            import shoal.scenario  # noqa: F401
+
+            if figures:
+                import matplotlib.backends.backend_agg
+                import matplotlib.figure  # noqa: F401
+        gc.freeze()
+    finally:
+        if enabled:
+            gc.enable()
     _checkpoint()
 
 
@@ -588,6 +606,8 @@ def run(
             raise
         _console().print(_summary(metrics, out_dir))
         _report(replaced, removed, out_dir, notes)
+        global _QUICK_EXIT
+        _QUICK_EXIT = True
 
 
 @app.command()
@@ -955,6 +975,13 @@ def main(argv: list[str] | None = None) -> None:  # pragma: no cover - the conso
         # Skip the interpreter's teardown: jax's threads and atexit hooks, stopped mid-flight,
         # can print "Exception ignored" tracebacks or crash it; everything Shoal owns is cleaned up.
         os._exit(EXIT_INTERRUPTED)
+    if code == 0 and _QUICK_EXIT:
+        # Tearing the interpreter down (freeing jax's, XLA's and matplotlib's objects one by one) takes
+        # about 0.6 s after a run and saves nothing: the run's files are already complete.
+        with contextlib.suppress(BaseException):
+            sys.stdout.flush()
+            sys.stderr.flush()
+        os._exit(0)
     sys.exit(code)
 
 
