@@ -29,7 +29,11 @@ with the file as the TOML text in the global attribute ``scenario_toml``.
 
 from __future__ import annotations
 
+import contextlib
+import importlib
+import importlib.util
 import os
+import sys
 import tempfile
 from pathlib import Path
 
@@ -41,6 +45,69 @@ from shoal.formation.geometry import desired_distances
 from shoal.sim.system import ETA_DOFS, NU_DOFS
 
 _DOF_COORDS = {"eta_dof": ETA_DOFS, "nu_dof": NU_DOFS}
+
+
+class _DaskIfImported:
+    """xarray's record of dask as an array library (``xarray.namedarray.pycompat``), without importing it.
+
+    xarray asks, for every Variable it builds, whether the data are a dask array, and imports
+    ``dask.array`` (about 0.5 s) to answer. No object can be a dask array before ``dask.array`` is
+    imported, so this record answers from ``sys.modules``: dask's array type once it is imported (by
+    whoever uses dask), none before. The version and module are dask's own, looked up when asked.
+    """
+
+    @property
+    def type(self):
+        array = sys.modules.get("dask.array")
+        return (array.Array,) if array is not None and hasattr(array, "Array") else ()
+
+    @property
+    def module(self):
+        return importlib.import_module("dask")
+
+    @property
+    def version(self):
+        from packaging.version import Version
+
+        return Version(self.module.__version__)
+
+    @property
+    def available(self):
+        return importlib.util.find_spec("dask") is not None
+
+
+def _install_dask_record() -> None:
+    """Put :class:`_DaskIfImported` in xarray's memo of array libraries, unless dask is imported already
+    (or this xarray keeps no such memo)."""
+    if "dask.array" in sys.modules:
+        return
+    try:
+        from xarray.namedarray import pycompat
+    except ImportError:  # pragma: no cover - another xarray layout: it imports dask as it likes
+        return
+    memo = getattr(pycompat, "_cached_duck_array_modules", None)
+    if isinstance(memo, dict) and "dask" not in memo:
+        memo["dask"] = _DaskIfImported()
+
+
+@contextlib.contextmanager
+def _no_distributed_scheduler():
+    """Writing a file, xarray asks whether a ``dask.distributed`` Client is running and imports
+    ``distributed`` (about 0.15 s) to find out; none can run before it is imported, so while it is not,
+    the import fails for the duration of the write (xarray takes that as "no Client") and works again
+    after."""
+    hidden = [m for m in ("distributed", "dask.distributed") if m not in sys.modules]
+    for m in hidden:
+        sys.modules[m] = None  # `import distributed` raises ImportError meanwhile
+    try:
+        yield
+    finally:
+        for m in hidden:
+            if m in sys.modules and sys.modules[m] is None:
+                del sys.modules[m]
+
+
+_install_dask_record()
 
 
 def make_dataset(t, values: dict, variables: dict, *, names, attrs, constants: dict | None = None) -> xr.Dataset:
@@ -120,7 +187,8 @@ def write_atomic(path: Path, write) -> None:
 def save(ds: xr.Dataset, path: Path) -> None:
     """Save the Result as NetCDF-4 (h5netcdf) atomically."""
     try:
-        write_atomic(Path(path), lambda p: ds.to_netcdf(p, engine="h5netcdf"))
+        with _no_distributed_scheduler():
+            write_atomic(Path(path), lambda p: ds.to_netcdf(p, engine="h5netcdf"))
     except OSError as exc:
         raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
 
