@@ -314,7 +314,10 @@ def configure_compilation_cache() -> Path | None:
     except OSError:
         return None
     jax.config.update("jax_compilation_cache_dir", str(path))
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
+    # Every program, however quick to compile: a second run then compiles nothing at all. The small ones
+    # (the initial carry, the verdict, the logged signals, a few array conversions) take 0.01-0.05 s
+    # each to compile and about 1 ms to read back.
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     return path
 
 
