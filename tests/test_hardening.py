@@ -478,7 +478,7 @@ STAGES = {
     "simulating": ("shoal.runner", "run"),
     "metrics": ("shoal.metrics", "compute"),
     "writing the result": ("shoal.sim.result", "save"),
-    "drawing figures": ("shoal.plots.paper", "write_paper_figures"),
+    "drawing figures": ("shoal.plots.paper", "start_paper_figures"),
 }
 
 

@@ -520,16 +520,45 @@ def _simulate(sc, show_progress: bool):
     return ds
 
 
-def _draw_figures(ds, folder: Path) -> tuple[list[str], str | None]:
+@contextlib.contextmanager
+def _figure_worker(wanted: bool):
+    """A second process for half of the figures (:mod:`shoal.plots.worker`), started now so that its
+    start-up overlaps the simulation; ``None`` where not wanted or not possible (``SHOAL_FIGURE_WORKER=0``
+    turns it off). Stopped on leaving, however the command ends."""
+    worker = None
+    if wanted and os.environ.get("SHOAL_FIGURE_WORKER", "1").strip() not in ("0", ""):
+        from shoal.plots import worker as worker_mod
+
+        worker = worker_mod.start()
+    try:
+        yield worker
+    finally:
+        if worker is not None:
+            worker.stop()
+
+
+def _draw_figures(ds, folder: Path, worker=None, meanwhile=None) -> tuple[list[str], str | None]:
     """Draw the paper's figures into ``folder``: ``(file names written, None)`` or ``([], why not)``.
 
+    With a figure ``worker``, ``meanwhile()`` (writing the result) runs while it draws its share.
     A figure that cannot be drawn does not cost the run its result: the reason is reported instead.
     """
-    from shoal.plots.paper import write_paper_figures
+    from shoal.plots.paper import start_paper_figures
 
     folder.mkdir(exist_ok=True)
+    finish = error = None
     try:
-        written = write_paper_figures(ds, folder)  # the pairs come from the Result's formation edges
+        finish = start_paper_figures(ds, folder, worker=worker)  # the pairs: the Result's formation edges
+    except KeyboardInterrupt:
+        raise
+    except Exception as exc:  # noqa: BLE001 - reported, and the result is still written
+        error = exc
+    if meanwhile is not None:
+        meanwhile()
+    try:
+        if error is not None:
+            raise error
+        written = finish()
     except KeyboardInterrupt:
         raise
     except Exception as exc:  # noqa: BLE001 - reported, and the result is still written
@@ -580,12 +609,13 @@ def run(
     force: Annotated[bool, typer.Option(help="Replace the result of a differently named scenario in OUT.")] = False,
 ):
     """Simulate a scenario; write result.nc, metrics.json, scenario.toml and figures/ to OUT."""
-    with _guard():
+    with _guard(), contextlib.ExitStack() as cleanup:
         _import_heavy(figures=figures)
         from shoal import metrics as metrics_mod
         from shoal.scenario import to_toml
 
         sc = _load(scenario, duration, dt)
+        worker = cleanup.enter_context(_figure_worker(figures and sc.outputs.figures))
         out_dir = out if out is not None else default_out(sc.name, duration, dt)
         _refuse_other_scenario(out_dir, sc.name, force)
         stage = _Staging(out_dir)
@@ -594,14 +624,20 @@ def run(
             ds = _simulate(sc, progress)
             metrics = metrics_mod.compute(ds)
             _checkpoint()
-            files = _stage_result(staging, sc, ds, metrics, to_toml(sc))
-            notes = []
+            files, notes = [], []
+
+            def stage_result():
+                files[:0] = _stage_result(staging, sc, ds, metrics, to_toml(sc))
+
             if figures and sc.outputs.figures:
-                drawn, note = _draw_figures(ds, staging / "figures")
+                drawn, note = _draw_figures(ds, staging / "figures", worker, meanwhile=stage_result)
                 files += [f"figures/{n}" for n in drawn]
                 notes += [note] if note else []
+            else:
+                stage_result()
             replaced, removed = stage.publish(files, stale=[f"figures/{n}" for n in SHOAL_FIGURES])
         except BaseException:
+            cleanup.close()  # the figure worker stopped before its folder goes
             stage.discard()
             raise
         _console().print(_summary(metrics, out_dir))

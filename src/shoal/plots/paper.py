@@ -63,9 +63,9 @@ from pathlib import Path
 import numpy as np
 
 from shoal.errors import ParameterError
-from shoal.sim.result import write_atomic
+from shoal.files import write_atomic
 
-__all__ = ["FIGURE_FILES", "envelope_indices", "write_paper_figures"]
+__all__ = ["FIGURE_FILES", "envelope_indices", "start_paper_figures", "write_paper_figures"]
 
 #: Seconds shown in the transient (left) column of the time-series figures.
 TRANSIENT_S = 10.0
@@ -150,10 +150,47 @@ def write_paper_figures(ds, folder, *, vehicle=None, pair_a=None, pair_b=None) -
     in ``folder`` is touched. Raises :class:`~shoal.errors.ParameterError` for a Result without vehicles
     or samples, an unknown vehicle, or a pair of one vehicle with itself.
     """
-    from matplotlib.figure import Figure  # lazy: plotting is optional for the rest of Shoal
+    return start_paper_figures(ds, folder, vehicle=vehicle, pair_a=pair_a, pair_b=pair_b)()
 
+
+def start_paper_figures(ds, folder, *, vehicle=None, pair_a=None, pair_b=None, worker=None):
+    """:func:`write_paper_figures` in two steps: returns ``finish()``, which draws and returns the paths.
+
+    With a :class:`shoal.plots.worker.FigureWorker`, the second half of the figures (by count; all of them
+    time-series figures) is handed to it now, so the caller can do other work (write the NetCDF) while it
+    draws; ``finish()`` draws the first half here, then waits for the worker, and draws the worker's share
+    itself if the worker failed. The files, their pixels and the returned list are the same either way.
+    Errors in the arguments (:class:`~shoal.errors.ParameterError`) are raised here, before anything is
+    drawn.
+    """
     figures = _figure_specs(ds, vehicle, pair_a, pair_b)
-    written = _render(Figure, figures, Path(folder), reuse=_REUSE_FIGURES)
+    folder = Path(folder)
+    split = len(figures)
+    if worker is not None and len(figures) > 1:
+        split = max(1, len(figures) // 2)
+        if any(kind != "series" for _, kind, _ in figures[split:]) or not worker.submit(
+            figures[split:], folder, reuse=_REUSE_FIGURES
+        ):
+            split = len(figures)
+
+    def finish() -> list[Path]:
+        from matplotlib.figure import Figure  # lazy: plotting is optional for the rest of Shoal
+
+        written = _render(Figure, figures[:split], folder, reuse=_REUSE_FIGURES)
+        if split < len(figures):
+            theirs = worker.result()
+            expected = [folder / name for name, _, _ in figures[split:]]
+            if theirs != expected:  # the worker failed: draw its share here
+                theirs = _render(Figure, figures[split:], folder, reuse=_REUSE_FIGURES)
+            written += theirs
+        return written + _extra_figures(ds, folder, vehicle)
+
+    return finish
+
+
+def _extra_figures(ds, folder: Path, vehicle) -> list[Path]:
+    """The figures beyond the paper's that some Results get (a current field, thruster usage)."""
+    written = []
     if "current" in ds:  # a run in a current: the field seen from above (shoal.plots.currents)
         from shoal.plots.currents import write_current_figure
 

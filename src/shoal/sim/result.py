@@ -32,15 +32,14 @@ from __future__ import annotations
 import contextlib
 import importlib
 import importlib.util
-import os
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
 from shoal.errors import OutputError
+from shoal.files import write_atomic  # also imported from here by the rest of Shoal
 from shoal.formation.geometry import desired_distances
 from shoal.sim.system import ETA_DOFS, NU_DOFS
 
@@ -163,25 +162,6 @@ def add_formation(ds: xr.Dataset, pairs, offsets) -> None:
     ds.coords["pair_j"] = ("pair", pairs[:, 1], {"units": "1", "long_name": "second vehicle of the pair"})
     desired = desired_distances(offsets, pairs.tolist())
     ds["desired_distance"] = (("pair",), desired, {"units": "m", "long_name": "desired distance of the pair"})
-
-
-def write_atomic(path: Path, write) -> None:
-    """Call ``write(tmp_path)`` on a temporary name in ``path``'s folder, then rename onto ``path``.
-
-    A failure leaves nothing at ``path`` (and no temporary file behind).
-    """
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp's 0600 would make results private by accident
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def save(ds: xr.Dataset, path: Path) -> None:
