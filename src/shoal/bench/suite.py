@@ -258,14 +258,18 @@ def bench_montecarlo(runs: int, duration: float, repeats: int) -> dict:
 
 
 def bench_cli(repeats: int) -> dict:
+    """Whole-process wall clock of ``shoal run paper``: the first run on a new, empty compilation cache, the
+    later ones on that cache (``SHOAL_JAX_CACHE_DIR``), with and without figures."""
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
         for label, extra in (("with_figures", []), ("no_figures", ["--no-figures"])):
             samples = []
+            env = {**os.environ, "SHOAL_JAX_CACHE_DIR": f"{tmp}/cache-{label}"}
+            env.pop("JAX_COMPILATION_CACHE_DIR", None)
             for k in range(repeats + 1):  # the first run fills the compilation cache
                 cmd = [sys.executable, "-m", "shoal.cli", "run", "paper", "--out", f"{tmp}/{label}{k}", "--no-progress", *extra]
                 t = time.perf_counter()
-                subprocess.run(cmd, check=True, capture_output=True, timeout=600)
+                subprocess.run(cmd, check=True, capture_output=True, timeout=600, env=env)
                 samples.append(time.perf_counter() - t)
             out[label] = {"first_s": samples[0], "cached": _stats(samples[1:])}
     return out
