@@ -27,7 +27,7 @@ def _draw_here(ds, folder):
 def test_the_worker_draws_the_same_files_as_the_process_itself(tmp_path):
     ds = synthetic()
     here = _draw_here(ds, tmp_path / "here")
-    worker = worker_mod.start()
+    worker = worker_mod.start(check_load=False)
     assert worker is not None
     try:
         (tmp_path / "split").mkdir()
@@ -49,7 +49,7 @@ def test_the_worker_draws_the_same_files_as_the_process_itself(tmp_path):
 def test_a_dead_worker_costs_no_figure(tmp_path, when):
     ds = synthetic()
     here = _draw_here(ds, tmp_path / "here")
-    worker = worker_mod.start()
+    worker = worker_mod.start(check_load=False)
     (tmp_path / "split").mkdir()
     if when == "before":  # it died before it got its share: the process keeps all of them
         worker.stop()
@@ -74,7 +74,7 @@ def test_the_worker_needs_neither_jax_nor_xarray_and_ends_with_its_input():
 
 
 def test_stop_ends_the_worker_at_once():
-    worker = worker_mod.start()
+    worker = worker_mod.start(check_load=False)
     started = time.perf_counter()
     worker.stop()
     assert worker._process.returncode is not None and time.perf_counter() - started < 5.0

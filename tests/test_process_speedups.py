@@ -71,7 +71,7 @@ def _processes_marked(mark: str) -> list[int]:
 def test_a_finished_run_exits_with_everything_written_and_nothing_left_running(tmp_path):
     mark = uuid.uuid4().hex
     env = {**os.environ, "SHOAL_TEST_MARK": mark, "SHOAL_JAX_CACHE_DIR": str(tmp_path / "cache")}
-    env.pop("SHOAL_FIGURE_WORKER", None)  # the worker on, as for a user
+    env["SHOAL_FIGURE_WORKER"] = "1"  # the worker on, whatever the load
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "shoal.cli", "run", "paper", "--duration", "12", "--out", str(out), "--no-progress"]
     done = subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=600, env=env)

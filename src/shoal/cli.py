@@ -523,13 +523,15 @@ def _simulate(sc, show_progress: bool):
 @contextlib.contextmanager
 def _figure_worker(wanted: bool):
     """A second process for half of the figures (:mod:`shoal.plots.worker`), started now so that its
-    start-up overlaps the simulation; ``None`` where not wanted or not possible (``SHOAL_FIGURE_WORKER=0``
-    turns it off). Stopped on leaving, however the command ends."""
+    start-up overlaps the simulation; ``None`` where not wanted or not possible. By default it starts
+    where a core is idle (:func:`shoal.plots.worker.idle_core`); ``SHOAL_FIGURE_WORKER=0`` turns it off,
+    ``=1`` starts it whatever the load. Stopped on leaving, however the command ends."""
     worker = None
-    if wanted and os.environ.get("SHOAL_FIGURE_WORKER", "1").strip() not in ("0", ""):
+    choice = os.environ.get("SHOAL_FIGURE_WORKER", "").strip()
+    if wanted and choice != "0":
         from shoal.plots import worker as worker_mod
 
-        worker = worker_mod.start()
+        worker = worker_mod.start(check_load=choice != "1")
     try:
         yield worker
     finally:
