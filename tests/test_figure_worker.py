@@ -78,3 +78,16 @@ def test_stop_ends_the_worker_at_once():
     started = time.perf_counter()
     worker.stop()
     assert worker._process.returncode is not None and time.perf_counter() - started < 5.0
+
+
+@pytest.mark.parametrize(
+    ("cores", "load", "started"), [(1, 0.0, False), (2, 0.3, True), (2, 1.9, True), (2, 2.0, False), (16, 6.0, True)]
+)
+def test_the_worker_starts_only_where_a_core_is_idle(monkeypatch, cores, load, started):
+    monkeypatch.setattr(worker_mod.os, "cpu_count", lambda: cores)
+    monkeypatch.setattr(worker_mod.os, "getloadavg", lambda: (load, load, load))
+    assert worker_mod.idle_core() is started
+    launched = []
+    monkeypatch.setattr(worker_mod.subprocess, "Popen", lambda *a, **k: launched.append(a) or object())
+    assert (worker_mod.start() is not None) is started
+    assert len(launched) == int(started)

@@ -136,15 +136,16 @@ class FigureWorker:
 
 
 def idle_core() -> bool:
-    """Whether a core is free for the worker: more than one, and a 1-minute load average that leaves one
-    idle (on a machine busy with other work a second process only competes with this one: measured on
-    2 cores at a load average of 6, the run took 9.2 s with the worker against 6.0 s without)."""
+    """Whether a core is likely free for the worker: more than one, and a 1-minute load average below
+    the number of cores. On a machine busy with other work a second process only competes with this
+    one: on this project's 2 cores, a second run of the paper took 5.3 s with the worker against 5.6 s
+    without at a load average of 2.8, but 9.2 s against 6.0 s at a load average of 6."""
     cores = os.cpu_count() or 1
     try:
         load = os.getloadavg()[0]
     except (AttributeError, OSError):  # pragma: no cover - no load average on this platform
         load = 0.0
-    return cores >= 2 and load <= cores - 1
+    return cores >= 2 and load < cores
 
 
 def start(*, check_load: bool = True) -> FigureWorker | None:
