@@ -7,9 +7,16 @@ Times, wall clock from process start to exit, medians of ``--repeats`` runs:
   (``SHOAL_JAX_CACHE_DIR``) for every repeat;
 - the second run: the same command again with that folder, now filled by the first;
 - with ``--cache-off``: the run with ``SHOAL_JAX_CACHE_DIR=0`` (no persistent cache);
-- with ``--without-figures``: the second run with ``--no-figures``, so the figures' share shows.
+- with ``--without-figures``: the second run with ``--no-figures``, so the figures' share shows;
+- with ``--worker-both``: the second run with the figure worker off and on whatever the load
+  (``SHOAL_FIGURE_WORKER=0`` and ``=1``; by default ``shoal run`` starts it where the load average is
+  below the core count), so its effect shows side by side.
 
-    python benchmarks/bench_cli.py [--repeats 5] [--scenario paper] [--cache-off] [--without-figures]
+    python benchmarks/bench_cli.py [--repeats 5] [--scenario paper] [--cache-off] [--without-figures] [--worker-both]
+
+Besides the wall clock, the CPU time of each run (user + system, the process and the children it waited
+for, the figure worker among them) is printed: on a machine shared with other work it is the steadier
+number, and it shows what the worker costs in CPU for what it saves in wall clock.
 
 Every run writes into its own new folder and is checked: exit status 0 and, where figures are drawn,
 the nine PNGs. ``JAX_COMPILATION_CACHE_DIR`` is removed from the runs' environment so that only
@@ -38,6 +45,7 @@ def main():
     ap.add_argument("--shoal", help="the shoal executable (default: the one next to this Python)")
     ap.add_argument("--cache-off", action="store_true", help="also time runs with SHOAL_JAX_CACHE_DIR=0")
     ap.add_argument("--without-figures", action="store_true", help="also time second runs with --no-figures")
+    ap.add_argument("--worker-both", action="store_true", help="also time second runs with the figure worker off/on")
     args = ap.parse_args()
 
     shoal = args.shoal or _find_shoal()
@@ -47,6 +55,9 @@ def main():
     rows[f"run {args.scenario}, second (warm cache)"] = []
     if args.without_figures:
         rows[f"run {args.scenario}, second, --no-figures"] = []
+    if args.worker_both:
+        rows[f"run {args.scenario}, second, worker off (=0)"] = []
+        rows[f"run {args.scenario}, second, worker on (=1)"] = []
     if args.cache_off:
         rows[f"run {args.scenario}, cache off (=0)"] = []
     names = list(rows)
@@ -62,6 +73,11 @@ def main():
             rows[names[2]].append(_run(shoal, args.scenario, tmp / f"second-{k}", warm))
             if args.without_figures:
                 rows[names[3]].append(_run(shoal, args.scenario, tmp / f"nofig-{k}", warm, figures=False))
+            if args.worker_both:
+                for flag in ("0", "1"):
+                    name = next(n for n in names if n.endswith(f"(={flag})") and "worker" in n)
+                    forced = {**warm, "SHOAL_FIGURE_WORKER": flag}
+                    rows[name].append(_run(shoal, args.scenario, tmp / f"worker{flag}-{k}", forced))
             if args.cache_off:
                 off = {**env, "SHOAL_JAX_CACHE_DIR": "0"}
                 rows[names[-1]].append(_run(shoal, args.scenario, tmp / f"off-{k}", off))
@@ -71,10 +87,11 @@ def main():
     print(f"`{shoal}`, {args.repeats} runs each, {os.cpu_count()} CPUs, wall clock of the whole process")
     print(f"load average at the end: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
     width = max(len(n) for n in names)
-    print(f"{'command':{width}s} {'median':>9s} {'min':>8s} {'max':>8s}")
+    print(f"{'command':{width}s} {'median':>9s} {'min':>8s} {'max':>8s} {'cpu median':>11s}")
     for name in names:
-        t = rows[name]
-        print(f"{name:{width}s} {statistics.median(t):7.2f} s {min(t):6.2f} s {max(t):6.2f} s")
+        t = [w for w, _ in rows[name]]
+        cpu = statistics.median(c for _, c in rows[name])
+        print(f"{name:{width}s} {statistics.median(t):7.2f} s {min(t):6.2f} s {max(t):6.2f} s {cpu:9.2f} s")
 
 
 def _find_shoal() -> str:
@@ -85,16 +102,24 @@ def _find_shoal() -> str:
     return found
 
 
-def _timed(cmd, env) -> float:
-    t = time.perf_counter()
-    done = subprocess.run([str(c) for c in cmd], check=False, env=env, capture_output=True, text=True)
-    elapsed = time.perf_counter() - t
-    if done.returncode != 0:
-        raise SystemExit(f"{' '.join(map(str, cmd))} failed ({done.returncode}):\n{done.stdout}\n{done.stderr}")
-    return elapsed
+def _timed(cmd, env) -> tuple[float, float]:
+    """(wall clock, CPU time) of one run of ``cmd``, from its start to its exit."""
+    with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
+        t = time.perf_counter()
+        proc = subprocess.Popen([str(c) for c in cmd], env=env, stdout=out, stderr=err)
+        _, status, usage = os.wait4(proc.pid, 0)
+        elapsed = time.perf_counter() - t
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        if proc.returncode != 0:
+            out.seek(0)
+            err.seek(0)
+            raise SystemExit(
+                f"{' '.join(map(str, cmd))} failed ({proc.returncode}):\n{out.read().decode()}\n{err.read().decode()}"
+            )
+    return elapsed, usage.ru_utime + usage.ru_stime
 
 
-def _run(shoal, scenario, out: Path, env, figures: bool = True) -> float:
+def _run(shoal, scenario, out: Path, env, figures: bool = True) -> tuple[float, float]:
     cmd = [shoal, "run", scenario, "--out", out] + ([] if figures else ["--no-figures"])
     elapsed = _timed(cmd, env)
     pngs = sorted((out / "figures").glob("*.png")) if (out / "figures").is_dir() else []

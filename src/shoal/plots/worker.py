@@ -161,7 +161,7 @@ def start(*, check_load: bool = True) -> FigureWorker | None:
             [sys.executable, "-c", code],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
-            stderr=None if os.environ.get("SHOAL_DEBUG_WORKER") else subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
             env=env,
             close_fds=True,
         )
