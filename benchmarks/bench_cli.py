@@ -13,6 +13,12 @@ Times, wall clock from process start to exit, medians of ``--repeats`` runs:
   below the core count), so its effect shows side by side.
 
     python benchmarks/bench_cli.py [--repeats 5] [--scenario paper] [--cache-off] [--without-figures] [--worker-both]
+    python benchmarks/bench_cli.py --compare BEFORE/src AFTER/src [...] [--repeats 5]
+
+``--compare`` runs each source tree (put first on ``PYTHONPATH``, same Python and venv otherwise; a
+``DIR1:DIR2`` list puts both first, e.g. another version of a package before the tree) in turn,
+run after run, so that a change in the machine's load falls on all of them alike: per repeat and tree, a
+first run on a new cache folder, then a second run on it.
 
 Besides the wall clock, the CPU time of each run (user + system, the process and the children it waited
 for, the figure worker among them) is printed: on a machine shared with other work it is the steadier
@@ -46,10 +52,13 @@ def main():
     ap.add_argument("--cache-off", action="store_true", help="also time runs with SHOAL_JAX_CACHE_DIR=0")
     ap.add_argument("--without-figures", action="store_true", help="also time second runs with --no-figures")
     ap.add_argument("--worker-both", action="store_true", help="also time second runs with the figure worker off/on")
+    ap.add_argument("--compare", nargs="+", metavar="SRC", help="source trees to time side by side, alternating")
     args = ap.parse_args()
 
     shoal = args.shoal or _find_shoal()
     env = {k: v for k, v in os.environ.items() if k != "JAX_COMPILATION_CACHE_DIR"}
+    if args.compare:
+        return _compare(shoal, args, env)
     rows = {"shoal --help": []}
     rows[f"run {args.scenario}, first (empty cache)"] = []
     rows[f"run {args.scenario}, second (warm cache)"] = []
@@ -92,6 +101,31 @@ def main():
         t = [w for w, _ in rows[name]]
         cpu = statistics.median(c for _, c in rows[name])
         print(f"{name:{width}s} {statistics.median(t):7.2f} s {min(t):6.2f} s {max(t):6.2f} s {cpu:9.2f} s")
+
+
+def _compare(shoal, args, env) -> None:
+    """First and second runs of every tree in ``args.compare``, alternating tree by tree, run after run."""
+    trees = [os.pathsep.join(str(Path(p).resolve()) for p in t.split(os.pathsep)) for t in args.compare]
+    rows = {(t, kind): [] for t in trees for kind in ("first", "second")}
+    with tempfile.TemporaryDirectory(prefix="shoal-bench-cli-") as tmp:
+        tmp = Path(tmp)
+        for k in range(args.repeats):
+            for i, tree in enumerate(trees):
+                cache = tmp / f"cache-{k}-{i}"
+                cache.mkdir()
+                run_env = {**env, "SHOAL_JAX_CACHE_DIR": str(cache)}
+                run_env["PYTHONPATH"] = os.pathsep.join(p for p in (tree, env.get("PYTHONPATH")) if p)
+                for kind in ("first", "second"):
+                    rows[tree, kind].append(_run(shoal, args.scenario, tmp / f"{kind}-{k}-{i}", run_env))
+            print(f"repeat {k + 1}/{args.repeats} done", file=sys.stderr)
+    print(f"`{shoal} run {args.scenario}`, {args.repeats} runs each, alternating, {os.cpu_count()} CPUs")
+    print(f"load average at the end: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    for (tree, kind), got in rows.items():
+        t = [w for w, _ in got]
+        cpu = statistics.median(c for _, c in got)
+        print(
+            f"{tree} {kind:6s} median {statistics.median(t):6.2f} s  min {min(t):6.2f} s  max {max(t):6.2f} s  cpu {cpu:6.2f} s"
+        )
 
 
 def _find_shoal() -> str:
