@@ -174,6 +174,9 @@ def _sigint_held():
             signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
+_FROZEN = False  # whether _import_heavy froze the imported modules' objects (gc.freeze) already
+
+
 def _import_heavy(figures: bool = False) -> None:
     """Import the numerical stack with SIGINT held, then act on an interrupt that arrived meanwhile.
 
@@ -181,6 +184,7 @@ def _import_heavy(figures: bool = False) -> None:
     its reach (``gc.freeze``): otherwise every later collection walks the hundreds of thousands of
     objects that jax, xarray and matplotlib create at import (about 0.4 s of a paper run).
     """
+    global _FROZEN
     enabled = gc.isenabled()
     gc.disable()
     try:
@@ -195,7 +199,9 @@ def _import_heavy(figures: bool = False) -> None:
             if figures:
                 import matplotlib.backends.backend_agg
                 import matplotlib.figure  # noqa: F401
-        gc.freeze()
+        if not _FROZEN:  # once per process: a command imports once (tests invoke many in one process)
+            gc.freeze()
+            _FROZEN = True
     finally:
         if enabled:
             gc.enable()
