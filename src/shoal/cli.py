@@ -20,6 +20,7 @@ What it guarantees (the README's "What Shoal guarantees on bad input and interru
 from __future__ import annotations
 
 import contextlib
+import gc
 import json
 import os
 import re
@@ -104,6 +105,11 @@ def _console(stderr: bool = False):
 # -- interruption -------------------------------------------------------------------------------
 
 
+#: Set by a command that finished with nothing left to clean up (its files are closed and renamed into
+#: place, it started no process and left no thread running): :func:`main` then exits at once.
+_QUICK_EXIT = False
+
+
 class _Interrupt:
     seen = False  # a SIGINT arrived (even if the KeyboardInterrupt it raised was swallowed)
     deferred = 0  # > 0 inside a section that must finish (swapping outputs in, cleaning up)
@@ -168,19 +174,37 @@ def _sigint_held():
             signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
+_FROZEN = False  # whether _import_heavy froze the imported modules' objects (gc.freeze) already
+
+
 def _import_heavy(figures: bool = False) -> None:
-    """Import the numerical stack with SIGINT held, then act on an interrupt that arrived meanwhile."""
-    with _sigint_held():
-        import h5netcdf  # noqa: F401
-        import jax  # noqa: F401
+    """Import the numerical stack with SIGINT held, then act on an interrupt that arrived meanwhile.
 
-        import shoal.metrics
-        import shoal.runner
-        import shoal.scenario  # noqa: F401
+    The garbage collector is paused while importing, and the modules' objects are then moved out of
+    its reach (``gc.freeze``): otherwise every later collection walks the hundreds of thousands of
+    objects that jax, xarray and matplotlib create at import (about 0.4 s of a paper run).
+    """
+    global _FROZEN
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        with _sigint_held():
+            import h5netcdf  # noqa: F401
+            import jax  # noqa: F401
 
-        if figures:
-            import matplotlib.backends.backend_agg
-            import matplotlib.figure  # noqa: F401
+            import shoal.metrics
+            import shoal.runner
+            import shoal.scenario  # noqa: F401
+
+            if figures:
+                import matplotlib.backends.backend_agg
+                import matplotlib.figure  # noqa: F401
+        if not _FROZEN:  # once per process: a command imports once (tests invoke many in one process)
+            gc.freeze()
+            _FROZEN = True
+    finally:
+        if enabled:
+            gc.enable()
     _checkpoint()
 
 
@@ -503,16 +527,47 @@ def _simulate(sc, show_progress: bool):
     return ds
 
 
-def _draw_figures(ds, folder: Path) -> tuple[list[str], str | None]:
+@contextlib.contextmanager
+def _figure_worker(wanted: bool):
+    """A second process for half of the figures (:mod:`shoal.plots.worker`), started now so that its
+    start-up overlaps the simulation; ``None`` where not wanted or not possible. By default it starts
+    where a core is idle (:func:`shoal.plots.worker.idle_core`); ``SHOAL_FIGURE_WORKER=0`` turns it off,
+    ``=1`` starts it whatever the load. Stopped on leaving, however the command ends."""
+    worker = None
+    choice = os.environ.get("SHOAL_FIGURE_WORKER", "").strip()
+    if wanted and choice != "0":
+        from shoal.plots import worker as worker_mod
+
+        worker = worker_mod.start(check_load=choice != "1")
+    try:
+        yield worker
+    finally:
+        if worker is not None:
+            worker.stop()
+
+
+def _draw_figures(ds, folder: Path, worker=None, meanwhile=None) -> tuple[list[str], str | None]:
     """Draw the paper's figures into ``folder``: ``(file names written, None)`` or ``([], why not)``.
 
+    With a figure ``worker``, ``meanwhile()`` (writing the result) runs while it draws its share.
     A figure that cannot be drawn does not cost the run its result: the reason is reported instead.
     """
-    from shoal.plots.paper import write_paper_figures
+    from shoal.plots.paper import start_paper_figures
 
     folder.mkdir(exist_ok=True)
+    finish = error = None
     try:
-        written = write_paper_figures(ds, folder)  # the pairs come from the Result's formation edges
+        finish = start_paper_figures(ds, folder, worker=worker)  # the pairs: the Result's formation edges
+    except KeyboardInterrupt:
+        raise
+    except Exception as exc:  # noqa: BLE001 - reported, and the result is still written
+        error = exc
+    if meanwhile is not None:
+        meanwhile()
+    try:
+        if error is not None:
+            raise error
+        written = finish()
     except KeyboardInterrupt:
         raise
     except Exception as exc:  # noqa: BLE001 - reported, and the result is still written
@@ -563,12 +618,13 @@ def run(
     force: Annotated[bool, typer.Option(help="Replace the result of a differently named scenario in OUT.")] = False,
 ):
     """Simulate a scenario; write result.nc, metrics.json, scenario.toml and figures/ to OUT."""
-    with _guard():
+    with _guard(), contextlib.ExitStack() as cleanup:
         _import_heavy(figures=figures)
         from shoal import metrics as metrics_mod
         from shoal.scenario import to_toml
 
         sc = _load(scenario, duration, dt)
+        worker = cleanup.enter_context(_figure_worker(figures and sc.outputs.figures))
         out_dir = out if out is not None else default_out(sc.name, duration, dt)
         _refuse_other_scenario(out_dir, sc.name, force)
         stage = _Staging(out_dir)
@@ -577,18 +633,26 @@ def run(
             ds = _simulate(sc, progress)
             metrics = metrics_mod.compute(ds)
             _checkpoint()
-            files = _stage_result(staging, sc, ds, metrics, to_toml(sc))
-            notes = []
+            files, notes = [], []
+
+            def stage_result():
+                files[:0] = _stage_result(staging, sc, ds, metrics, to_toml(sc))
+
             if figures and sc.outputs.figures:
-                drawn, note = _draw_figures(ds, staging / "figures")
+                drawn, note = _draw_figures(ds, staging / "figures", worker, meanwhile=stage_result)
                 files += [f"figures/{n}" for n in drawn]
                 notes += [note] if note else []
+            else:
+                stage_result()
             replaced, removed = stage.publish(files, stale=[f"figures/{n}" for n in SHOAL_FIGURES])
         except BaseException:
+            cleanup.close()  # the figure worker stopped before its folder goes
             stage.discard()
             raise
         _console().print(_summary(metrics, out_dir))
         _report(replaced, removed, out_dir, notes)
+        global _QUICK_EXIT
+        _QUICK_EXIT = True
 
 
 @app.command()
@@ -962,6 +1026,13 @@ def main(argv: list[str] | None = None) -> None:  # pragma: no cover - the conso
         # Skip the interpreter's teardown: jax's threads and atexit hooks, stopped mid-flight,
         # can print "Exception ignored" tracebacks or crash it; everything Shoal owns is cleaned up.
         os._exit(EXIT_INTERRUPTED)
+    if code == 0 and _QUICK_EXIT:
+        # Tearing the interpreter down (freeing jax's, XLA's and matplotlib's objects one by one) takes
+        # about 0.6 s after a run and saves nothing: the run's files are already complete.
+        with contextlib.suppress(BaseException):
+            sys.stdout.flush()
+            sys.stderr.flush()
+        os._exit(0)
     sys.exit(code)
 
 
