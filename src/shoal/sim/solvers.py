@@ -221,6 +221,20 @@ class DiffraxSolver(Solver):
     icoeff: ClassVar[float] = 0.3
     remedy = "loosen rtol/atol, raise max_steps"
 
+    def _term(self, system, settings, flat):
+        """The ODE term on the flat state and the PID step-size controller with the system's norm."""
+        import diffrax
+
+        term = diffrax.ODETerm(lambda t, z, a: flat.pack(system.vector_field(t, flat.unpack(z), a)))
+        controller = diffrax.PIDController(
+            rtol=settings.rtol,
+            atol=settings.atol,
+            pcoeff=self.pcoeff,
+            icoeff=self.icoeff,
+            norm=lambda e: system.error_norm(flat.unpack(e)),
+        )
+        return term, controller
+
     def make_advance(self, system, settings, t0, m):
         import diffrax
 
@@ -235,14 +249,7 @@ class DiffraxSolver(Solver):
             # diffrax integrates the state as one flat, component-major vector (see _FlatState):
             # far fewer kernels per step than a dict of small leaves.
             flat = _FlatState(carry.x)
-            term = diffrax.ODETerm(lambda t, z, a: flat.pack(system.vector_field(t, flat.unpack(z), a)))
-            controller = diffrax.PIDController(
-                rtol=settings.rtol,
-                atol=settings.atol,
-                pcoeff=self.pcoeff,
-                icoeff=self.icoeff,
-                norm=lambda e: system.error_norm(flat.unpack(e)),
-            )
+            term, controller = self._term(system, settings, flat)
 
             def solve(c):
                 sol = diffrax.diffeqsolve(
@@ -302,14 +309,7 @@ class DiffraxSolver(Solver):
 
         def advance(carry, k0, args):
             flat = _FlatState(carry.x)
-            term = diffrax.ODETerm(lambda t, z, a: flat.pack(system.vector_field(t, flat.unpack(z), a)))
-            controller = diffrax.PIDController(
-                rtol=settings.rtol,
-                atol=settings.atol,
-                pcoeff=self.pcoeff,
-                icoeff=self.icoeff,
-                norm=lambda e: system.error_norm(flat.unpack(e)),
-            )
+            term, controller = self._term(system, settings, flat)
 
             def sub(c, g):
                 # sub-interval g: steps [g h, (g + 1) h], clipped to the run's n steps
