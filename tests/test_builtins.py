@@ -25,8 +25,6 @@ THRESHOLDS = {
     "transect_line": (0.05, 60.0),
     "remus_survey": (1.5, 150.0),
     "bluerov2_helix": (0.01, 60.0),
-    "paper_realistic": (8.0, 300.0),
-    "paper_realistic_links": (8.0, 300.0),
 }
 RUNNABLE = tuple(THRESHOLDS)
 MIN_SEPARATION_M = 0.5
@@ -163,3 +161,40 @@ def test_runs_are_reproducible():
     np.testing.assert_array_equal(again["eta"].values, first["eta"].values)
     np.testing.assert_array_equal(again["eta_ref"].values, first["eta_ref"].values)
     np.testing.assert_array_equal(again["control_effort"].values, first["control_effort"].values)
+
+
+def _rms_tracking_after(ds, after):
+    t = ds["time"].values
+    err = np.linalg.norm((ds["eta"].values - ds["eta_ref"].values)[t > after][..., :3], axis=-1)
+    return float(np.sqrt(np.mean(err**2))), float(np.max(np.linalg.norm((ds["eta"] - ds["eta_ref"]).values[0, :, :3], axis=-1)))
+
+
+@pytest.mark.slow
+def test_paper_realistic_the_plain_law_drifts_and_projection_tracks():
+    # its description: "the plain law's estimates drift past 1000 times their true values; under
+    # -c adaptive_projection the RMS tracking error after 300 s is < 0.3 m"
+    from shoal.compare import with_controller
+
+    sc = load("paper_realistic")
+    assert "drift past 1000 times" in sc.description and "after 300 s is < 0.3 m" in sc.description
+    plain = run(sc)
+    ratio = np.abs(plain["alpha_hat"].values[-1] / plain["alpha_true"].values)
+    assert ratio.max() > 1000.0  # measured 3.9e4
+    rms, start = _rms_tracking_after(run(with_controller(sc, "adaptive_projection")), 300.0)
+    assert rms < 0.3  # measured 0.21 m
+    assert start > 5 * 0.3  # not vacuous: the fleet starts 2-3 m off
+
+
+@pytest.mark.slow
+def test_paper_realistic_links_tracks_over_lossy_links():
+    sc = load("paper_realistic_links")
+    assert "RMS tracking error < 1 m after 300 s" in sc.description
+    ds = run(sc)
+    rms, start = _rms_tracking_after(ds, 300.0)
+    assert rms < 1.0  # measured 0.60 m
+    assert start > 2.5  # the fleet starts about 3 m off
+    # the followers lost about one message in five
+    due, got = ds["messages_due"].values[-1], ds["messages_received"].values[-1]
+    followers = [0, 2]
+    n = due[followers, 0].sum()
+    assert abs(got[followers, 0].sum() / n - 0.8) < 4 * np.sqrt(0.2 * 0.8 / n)

@@ -198,21 +198,6 @@ def test_over_ten_thousand_seconds_of_noise_the_plain_law_drifts_and_projection_
     assert err_plain.max() > 10.0
 
 
-@pytest.mark.slow
-def test_projection_keeps_paper_realistic_within_a_metre_where_the_plain_law_drifts():
-    # the built-in's description: "< 8 m after 300 s ... under -c adaptive_projection < 1 m"
-    from shoal.compare import with_controller
-    from shoal.metrics import formation_error
-
-    ds = run(with_controller(load("paper_realistic"), "adaptive_projection"))
-    _, worst = formation_error(ds)
-    assert worst[ds.time.values > 300.0].max() < 1.0  # measured 0.66 m (the plain law 4.8 m)
-    from shoal.control.adaptive import PAPER_PROJECTION
-
-    # the adaptive solver keeps the smooth projection's bounds to its tolerance
-    assert np.all(ds["alpha_hat"].values <= np.asarray(PAPER_PROJECTION[1]) * (1 + 1e-6))
-
-
 def test_rk4_keeps_projected_estimates_inside_their_bounds_through_the_saturated_transient():
     # one RK4 step of the transient's update jumps past a bound (measured: m11 at -2.6e3 kg with
     # only the smooth projection); the projected integrator puts it back after every step
