@@ -153,8 +153,8 @@ def test_the_log_estimate_counts_the_links_and_sensors_state():
 
     plain = estimate(validate(_doc(), "t"))["floats"]
     linked = validate(_doc(link={"type": "acoustic", "period": 0.5, "delay": 1.2}), "t")
-    # three broadcasts in flight (16 floats each) and one sender slot (15) per vehicle
-    assert estimate(linked)["floats"] == plain + 3 * 16 + 15
+    # three broadcasts in flight (16 floats each), one sender slot (15) and the seed per vehicle
+    assert estimate(linked)["floats"] == plain + 3 * 16 + 15 + 1
     b = build(linked)
     leaves = [np.asarray(a) for a in jax.tree_util.tree_leaves(b.x0["links"])]
-    assert sum(a.size for a in leaves) == 3 * (3 * 16 + 15)  # the state itself: 13 floats and 2 counters per slot
+    assert sum(a.size for a in leaves) == 3 * (3 * 16 + 15 + 1)  # the state itself: 13 floats and 2 counters per slot

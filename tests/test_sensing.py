@@ -151,3 +151,26 @@ def test_bad_sensing_tables_get_one_line_errors(sensing, message):
     with pytest.raises(ScenarioError) as info:
         validate(_doc(sensing=sensing), "test")
     assert message in str(info.value) and "\n" not in str(info.value)
+
+
+def test_runs_that_differ_only_in_their_seeds_share_one_program_and_batch():
+    import jax
+
+    from shoal.scenario import build
+    from shoal.sim.engine import SolverSettings, solve
+    from shoal.sweep.batch import shape_key
+
+    docs = [_doc(duration=5.0, sensing={"type": "noisy", "seed": s}) for s in (4, 9)]
+    for d in docs:
+        d["formation"] = {"strategy": "leader_follower", "geometry": "line_abreast", "leaders": [-1, 0, 1]}
+        d["communication"] = {"type": "acoustic", "period": 0.2, "loss": 0.5, "seed": d["sensing"]["seed"] + 1}
+    built = [build(validate(d, "t")) for d in docs]
+    assert shape_key(built[0]) == shape_key(built[1])  # one compiled program for both
+    system, settings = built[0].system, SolverSettings(**built[0].settings.model_dump())
+    x0 = jax.tree_util.tree_map(lambda *a: np.stack(a), *(b.x0 for b in built))
+    batch = jax.vmap(lambda x: solve(system, x, system.params, settings))(x0)
+    for k, b in enumerate(built):
+        one = solve(b.system, b.x0, b.system.params, settings)
+        # the same numbers to rounding (vmap lets XLA fuse and order the arithmetic differently)
+        np.testing.assert_allclose(np.asarray(batch.xs["eta"][k]), np.asarray(one.xs["eta"]), rtol=1e-12, atol=1e-12)
+    assert np.abs(np.asarray(batch.xs["eta"][0] - batch.xs["eta"][1])).max() > 1e-6  # the seeds matter

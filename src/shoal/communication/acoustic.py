@@ -64,9 +64,11 @@ class Acoustic(Link):
         return self.period
 
     def bind(self, senders, n):
+        """The run's link; its seed enters through the initial state (as the sensors' does), so
+        runs that differ only in their seeds share one compiled program."""
         senders = np.asarray(senders, dtype=int)
         depth = math.floor(self.delay / self.period + 1e-9) + 1
-        return _BoundAcoustic(self, senders, depth)
+        return _BoundAcoustic(self.model_copy(update={"seed": 0}), senders, depth)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -93,14 +95,16 @@ class _BoundAcoustic:
     def _index(self):
         return jnp.asarray(np.maximum(self.senders, 0))
 
-    def init_state(self, eta_sent, eta_dot_sent, position_true):
-        """Start-up exchange: every receiver knows its senders' states at t = 0 (module docstring)."""
+    def init_state(self, eta_sent, eta_dot_sent, position_true, seed: int = 0):
+        """Start-up exchange: every receiver knows its senders' states at t = 0 (module docstring);
+        ``seed`` (``communication.seed``) is carried in the state, one copy per vehicle."""
         n, k = self.senders.shape
         own = jnp.concatenate([eta_sent, eta_dot_sent, jnp.zeros((n, 1))], axis=-1)
         return {
             "buffer": jnp.zeros((n, self.depth, 16)),
             "last": own[self._index] * self._valid[..., None],
             "count": jnp.zeros((n, k, 2)),
+            "seed": jnp.full((n, 1), float(seed)),
         }
 
     def send(self, c, t, state, eta_sent, eta_dot_sent, position_true):
@@ -112,7 +116,8 @@ class _BoundAcoustic:
         """Broadcast number ``c`` reaches its receivers now (lost, or out of range, or not)."""
         msg = state["buffer"][:, c % self.depth][self._index]  # (N, K, 16): receiver i's copy of its senders'
         valid = self._valid
-        u = jax.random.uniform(jax.random.fold_in(jax.random.key(self.config.seed), c), valid.shape, jnp.float64)
+        key = jax.random.key(state["seed"][0, 0].astype(jnp.uint32))
+        u = jax.random.uniform(jax.random.fold_in(key, c), valid.shape, jnp.float64)
         arrived = valid * (u >= self.config.loss)
         if self.config.max_range is not None:
             dist = jnp.linalg.norm(position_true[:, None, :] - msg[..., _TRUE], axis=-1)

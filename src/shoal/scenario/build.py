@@ -111,7 +111,8 @@ def build(scenario) -> Built:
         links=_bind_links(scenario, formation, n),
         dt=scenario.simulation.dt,
     )
-    x0 = system.initial_state(eta0, nu0, controller.init_state(params, n, scenario.vehicle_initial()))
+    seeds = {"sensing": getattr(scenario.sensing, "seed", 0), "links": getattr(scenario.communication, "seed", 0)}
+    x0 = system.initial_state(eta0, nu0, controller.init_state(params, n, scenario.vehicle_initial()), seeds)
     return Built(
         system=system,
         x0=x0,

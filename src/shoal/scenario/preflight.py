@@ -66,7 +66,7 @@ def discrete_floats_per_vehicle(scenario) -> int:
     floats = 0
     sensing = getattr(scenario, "sensing", None)
     if sensing is not None and sensing.period is not None:
-        floats += 12 + (30 if getattr(sensing, "filter", "none") == "kalman" else 0)
+        floats += 13 + (30 if getattr(sensing, "filter", "none") == "kalman" else 0)  # + 1: the seed
     depth = messages_in_flight(scenario)
     if depth:
         f = scenario.formation
@@ -77,7 +77,7 @@ def discrete_floats_per_vehicle(scenario) -> int:
                 degree[i] += 1
                 degree[j] += 1
             senders = max(degree)
-        floats += 16 * depth + 15 * senders
+        floats += 16 * depth + 15 * senders + 1  # + 1: the seed
     return floats
 
 

@@ -16,7 +16,9 @@ loop's discrete update (:meth:`shoal.sim.system.ClosedLoop.update`), at step bou
 the state is a piecewise-constant part of the simulated state, integrated by no solver, and
 the same for RK4 and the adaptive solvers. Its randomness comes from the sensor's own
 ``seed`` and the sample index alone (``jax.random.fold_in(key(seed), k)``): the same scenario
-gives the same measurements at any ``dt`` and with any solver.
+gives the same measurements at any ``dt`` and with any solver. The seed is part of the initial
+state, not of the compiled program, so runs that differ only in their seeds batch under
+``jax.vmap``.
 
 The vehicle model and the actuators always see the true state; only the controller's
 feedback and the formation's references (and the messages a vehicle sends) go through the
@@ -50,10 +52,11 @@ class Sensor(Config):
         del model, n
         return self
 
-    def init_state(self, eta0, nu0):
+    def init_state(self, eta0, nu0, seed: int = 0):
         """The sensor's discrete state before its first sample (a pytree of ``(N, ...)`` arrays),
-        or ``None`` for a sensor without one."""
-        del eta0, nu0
+        or ``None`` for a sensor without one. ``seed``: the scenario's ``sensing.seed``, which a
+        random sensor keeps in its state (not in its compiled program)."""
+        del eta0, nu0, seed
 
     def sample(self, k, t, state, eta, nu, kin):
         """The state after the ``k``-th sample at ``t`` (s) of the true ``eta``, ``nu`` (each (N, 6));

@@ -82,9 +82,12 @@ class Noisy(Sensor):
         return np.array([self.velocity_std] * 3 + [self.angular_rate_std] * 3)
 
     def bind(self, model, n):
+        """The run's sensor. The seed is not part of it: it enters the run through the initial
+        state (:meth:`_BoundNoisy.init_state`), so runs that differ only in their seeds share one
+        compiled program and a sweep over seeds runs as one vmapped batch."""
         active = getattr(model, "active_dofs", range(6))
         mask = np.array([1.0 if i in active else 0.0 for i in range(6)])
-        return _BoundNoisy(self, mask)
+        return _BoundNoisy(self.model_copy(update={"seed": 0}), mask)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -105,9 +108,11 @@ class _BoundNoisy:
     def _std(self):
         return self.config.eta_std() * self.mask, self.config.nu_std() * self.mask
 
-    def init_state(self, eta0, nu0):
+    def init_state(self, eta0, nu0, seed: int = 0):
+        """The state before the first sample; ``seed`` (the scenario's ``sensing.seed``) is carried
+        in it, one copy per vehicle, as a float (exact for seeds below 2^53)."""
         eta0, nu0 = jnp.asarray(eta0), jnp.asarray(nu0)
-        state = {"eta_meas": eta0, "nu_meas": nu0}
+        state = {"eta_meas": eta0, "nu_meas": nu0, "seed": jnp.full((eta0.shape[0], 1), float(seed))}
         if self.kalman:
             n = eta0.shape[0]
             state["eta_est"] = eta0
@@ -119,11 +124,12 @@ class _BoundNoisy:
         """Measure (eq in the module docstring); with the filter, predict and correct."""
         del t
         s_eta, s_nu = self._std()
-        key = jax.random.fold_in(jax.random.key(self.config.seed), k)
+        seed = state["seed"][0, 0].astype(jnp.uint32)
+        key = jax.random.fold_in(jax.random.key(seed), k)
         noise = jax.random.normal(key, (eta.shape[0], 12), dtype=jnp.float64)
         eta_m = eta + noise[:, :6] * s_eta
         nu_m = nu + noise[:, 6:] * s_nu
-        new = {"eta_meas": eta_m, "nu_meas": nu_m}
+        new = {"eta_meas": eta_m, "nu_meas": nu_m, "seed": state["seed"]}
         if self.kalman:
             rate_m = kin.eta_dot(eta_m, nu_m)
             z = jnp.stack([eta_m, rate_m], axis=-1)  # (N, 6, 2)

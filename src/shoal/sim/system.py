@@ -329,8 +329,9 @@ class ClosedLoop:
                 dx[key] = jax.tree_util.tree_map(jnp.zeros_like, x[key])
         return dx
 
-    def initial_state(self, eta0, nu0, controller_state=None):
-        """The state pytree at t = 0."""
+    def initial_state(self, eta0, nu0, controller_state=None, seeds=None):
+        """The state pytree at t = 0. ``seeds``: ``{"sensing": int, "links": int}``, the seeds of
+        sampled sensors and links (carried in the state, so that a batch may differ in them)."""
         eta0 = jnp.asarray(eta0, dtype=jnp.float64)
         x = {"eta": eta0, "nu": jnp.asarray(nu0, dtype=jnp.float64), "effort": jnp.zeros(eta0.shape[0])}
         if controller_state is not None:
@@ -341,11 +342,13 @@ class ClosedLoop:
         actuators = self._actuators.init_state(eta0.shape[0])
         if actuators is not None:
             x["actuators"] = jnp.asarray(actuators, dtype=jnp.float64)
+        seeds = seeds or {}
         if self._sensing_sampled:
-            x["sensing"] = self.sensing.init_state(x["eta"], x["nu"])
+            x["sensing"] = self.sensing.init_state(x["eta"], x["nu"], seeds.get("sensing", 0))
         if self._links_sampled:
             seen = self.seen(x)
-            x["links"] = self.links.init_state(seen["eta"], self.kin.eta_dot(seen["eta"], seen["nu"]), x["eta"][:, :3])
+            eta_dot = self.kin.eta_dot(seen["eta"], seen["nu"])
+            x["links"] = self.links.init_state(seen["eta"], eta_dot, x["eta"][:, :3], seeds.get("links", 0))
         return x
 
     # -- what the engine asks of a system ---------------------------------------------
