@@ -158,3 +158,13 @@ def test_the_log_estimate_counts_the_links_and_sensors_state():
     b = build(linked)
     leaves = [np.asarray(a) for a in jax.tree_util.tree_leaves(b.x0["links"])]
     assert sum(a.size for a in leaves) == 3 * (3 * 16 + 15 + 1)  # the state itself: 13 floats and 2 counters per slot
+
+
+def test_switching_strategies_keeps_links_where_messages_flow_and_drops_them_where_none_do():
+    from shoal.compare import with_strategy
+    from shoal.scenario import load
+
+    sc = load("paper_realistic_links")
+    assert with_strategy(sc, "virtual_structure").communication.type == "perfect"
+    kept = with_strategy(sc, "consensus")
+    assert kept.communication.type == "acoustic" and kept.communication.loss == sc.communication.loss

@@ -12,7 +12,7 @@ import tomllib
 
 from shoal.control.base import CONTROLLERS
 from shoal.errors import ScenarioError, one_line, unknown_message
-from shoal.formation.base import STRATEGIES, FormationConfig
+from shoal.formation.base import STRATEGIES, FormationConfig, Strategy
 from shoal.scenario import validate
 
 #: Keys a strategy needs that have no default, for a scenario switched to it (``None``: built
@@ -49,7 +49,8 @@ def with_strategy(scenario, strategy: str):
     """``scenario`` with its formation strategy replaced (defaults for the new strategy's keys).
 
     Leader-follower gets every vehicle following vehicle 0; consensus a ring graph with
-    vehicle 0 informed and gain 0.2 1/s.
+    vehicle 0 informed and gain 0.2 1/s. A strategy that exchanges no messages (the virtual
+    structure) drops the scenario's ``[communication]``; the others keep it.
     """
     if strategy not in STRATEGIES:
         raise ScenarioError(f"--strategy: {unknown_message('formation strategy', strategy, STRATEGIES)}")
@@ -65,6 +66,10 @@ def with_strategy(scenario, strategy: str):
         else:
             formation.update(STRATEGY_DEFAULTS.get(strategy) or {})
     doc["formation"] = formation
+    if STRATEGIES[strategy].message_senders is Strategy.message_senders:
+        # a strategy whose references need no other vehicle's state exchanges no messages: the
+        # scenario's links (if any) have nothing to carry, and perfect links are its only meaning
+        doc.pop("communication", None)
     doc["name"] = f"{scenario.name}-{strategy}"
     return validate(doc, f"{scenario.name} with strategy '{strategy}'")
 
