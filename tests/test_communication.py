@@ -168,3 +168,8 @@ def test_switching_strategies_keeps_links_where_messages_flow_and_drops_them_whe
     assert with_strategy(sc, "virtual_structure").communication.type == "perfect"
     kept = with_strategy(sc, "consensus")
     assert kept.communication.type == "acoustic" and kept.communication.loss == sc.communication.loss
+
+
+def test_a_period_beyond_any_run_is_a_one_line_error():
+    with pytest.raises(ScenarioError, match=r"communication.period = 1e\+300 s is more than 1e\+09 steps"):
+        validate(_doc(link={"type": "acoustic", "period": 1e300}), "test")

@@ -102,8 +102,18 @@ def demand_variables() -> dict:
     return {"tau_cmd": Variable(TAU_UNITS, "body forces and moments the controller demands", ("nu_dof",))}
 
 
+#: Longest sample period, message period or delay, in steps of dt (a step index is an int64 in
+#: the compiled loop; preflight's MAX_STEPS bounds the run itself).
+MAX_EVENT_STEPS = 10**9
+
+
 def whole_steps(key: str, value: float, dt: float) -> int:
     """``value / dt`` as a whole number of steps, or a one-line ParameterError naming ``key``."""
+    if value / dt > MAX_EVENT_STEPS:
+        raise ParameterError(
+            f"{key} = {value:g} s is more than {MAX_EVENT_STEPS:.0e} steps of simulation.dt = {dt:g} s; "
+            "give at most the run's duration"
+        )
     steps = round(value / dt)
     if steps < 1 or abs(steps * dt - value) > 1e-9 * max(value, dt):
         raise ParameterError(
