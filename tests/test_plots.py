@@ -26,8 +26,11 @@ SHAPE_4_ROWS = (1152, 1320)
 SHAPE_1_ROW = (547, 1320)
 
 
-def synthetic(n_vehicles=3, duration=20.0, n_t=201, pairs="chain", seed=0):
-    """A small Result: vehicles on concentric circles converging from an offset start, tau from 1e5 N."""
+def synthetic(n_vehicles=3, duration=20.0, n_t=201, pairs="chain", seed=0, moved=(0, 1, 2, 5)):
+    """A small Result: vehicles on concentric circles converging from an offset start, tau from 1e5 N.
+
+    Only the DOFs ``moved`` (default the paper's x, y, z, psi / u, v, w, r) are not zero; the Result names
+    no model, so the figures draw those (:func:`shoal.plots.common.active_dofs`)."""
     rng = np.random.default_rng(seed)
     t = np.linspace(0.0, duration, n_t)
     k = np.arange(n_vehicles)
@@ -44,6 +47,9 @@ def synthetic(n_vehicles=3, duration=20.0, n_t=201, pairs="chain", seed=0):
     nu_ref[..., 0] = 0.05 * radius
     nu = nu_ref + decay * rng.normal(0.0, 0.2, (1, n_vehicles, 6))
     tau = 1e5 * decay * rng.normal(0.0, 1.0, (1, n_vehicles, 6)) + 0.1 * np.sin(t)[:, None, None]
+    still = [i for i in range(6) if i not in moved]
+    for values in (eta, nu, tau, eta_ref, nu_ref):
+        values[..., still] = 0.0
     values = {
         "eta": eta,
         "nu": nu,

@@ -25,9 +25,13 @@ from pathlib import Path
 import numpy as np
 
 from shoal.errors import ParameterError, ShoalError
+from shoal.plots.common import pixels, write_png
 
 #: The file name :func:`write_current_figure` writes.
 CURRENT_FIGURE = "current_field.png"
+#: Resolution of the PNG, and its zlib level (1, the fastest; every level gives the same pixels).
+DPI = 120
+PNG_COMPRESS_LEVEL = 1
 #: Grid points per side of the quiver of the field.
 GRID = 15
 #: Margin around the fleet's area, as a fraction of its larger side (and at least 2 m).
@@ -40,11 +44,9 @@ def write_current_figure(ds, folder) -> Path:
     """Draw :data:`CURRENT_FIGURE` from the Result ``ds`` (which must have ``current``) into ``folder``."""
     from matplotlib.figure import Figure
 
-    from shoal.plots.paper import _pixels, _write_png
-
     fig = current_field_figure(Figure, ds)
     path = Path(folder) / CURRENT_FIGURE
-    _write_png(_pixels(fig), path)
+    write_png(pixels(fig), path, dpi=DPI, compress_level=PNG_COMPRESS_LEVEL)
     fig.clear()
     return path
 
@@ -108,7 +110,7 @@ def current_field_figure(Figure, ds):
     # panels as wide as the area's aspect asks (north up), within bounds
     ratio = float((hi[1] - lo[1]) / (hi[0] - lo[0]))
     panel = min(max(4.4 * ratio, 2.6), 6.5)
-    fig = Figure(figsize=(panel * len(picks) + 0.9, 5.6), dpi=120, layout="constrained")
+    fig = Figure(figsize=(panel * len(picks) + 0.9, 5.6), dpi=DPI, layout="constrained")
     axes = fig.subplots(1, len(picks), squeeze=False)[0]
     colors = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:olive")
     n = pos.shape[1]

@@ -7,19 +7,27 @@ file                           what it shows (units)
 =============================  ==========================================================================
 fig05_trajectories_3d.png      3-D paths of the vehicles, actual solid, desired (``eta_ref``) dashed;
                                x, y, z in m, z axis NED (down positive) drawn inverted, deeper is lower
-fig06_position_heading.png     one vehicle: reference vs actual x, y, z (m) and heading psi (deg)
-fig07_velocities.png           one vehicle: reference vs actual u, v, w (m/s) and yaw rate r (rad/s)
-fig08_position_errors.png      one vehicle: x - x_ref, y - y_ref, z - z_ref (m), psi - psi_ref (deg),
-                               the heading error wrapped to [-180, 180) deg
-fig09_velocity_errors.png      one vehicle: u - u_ref, v - v_ref, w - w_ref (m/s), r - r_ref (rad/s)
-fig10_forces.png               one vehicle: commanded X, Y, Z (N) and yaw moment N (N m); with
-                               actuators that limit or lag the demand, the delivered force (solid),
-                               the demand (``tau_cmd``, dashed) and the limits (dotted)
+fig06_position_heading.png     one vehicle: reference vs actual x, y, z (m) and the angles (deg): heading
+                               psi for the paper's 4-DOF model, roll phi, pitch theta and psi for a 6-DOF one
+fig07_velocities.png           one vehicle: reference vs actual u, v, w (m/s) and the angular rates
+                               (rad/s): yaw rate r, or p, q, r
+fig08_position_errors.png      one vehicle: x - x_ref, y - y_ref, z - z_ref (m) and the angle errors (deg),
+                               psi - psi_ref (and phi, theta) wrapped to [-180, 180) deg
+fig09_velocity_errors.png      one vehicle: u - u_ref, v - v_ref, w - w_ref (m/s), r - r_ref (and p, q)
+                               (rad/s)
+fig10_forces.png               one vehicle: commanded X, Y, Z (N) and the moments (N m): yaw moment N, or
+                               K, M, N; with actuators that limit or lag the demand, the delivered force
+                               (solid), the demand (``tau_cmd``, dashed) and the limits (dotted)
 fig11_distance_12.png          distance between the vehicles of ``pair_a`` (m), actual and desired
 fig12_distance_23.png          the same for ``pair_b``
 fig13_distance_error.png       d(pair_a) - d(pair_b) (m) with the zero line (and the desired difference
                                where that is not zero)
 =============================  ==========================================================================
+
+Figs 6-10 have one row per degree of freedom the vehicle model moves (its ``active_dofs``, in the 6-DOF
+order; :func:`shoal.plots.common.active_dofs` reads the model from the scenario the Result carries, and a
+Result without one gets the DOFs whose values are not all zero): the paper's model x, y, z, psi / u, v, w,
+r (the paper's layout, four rows), the REMUS 100 and the BlueROV2 Heavy all six (six rows).
 
 Which figures a Result gets:
 
@@ -63,7 +71,8 @@ from pathlib import Path
 import numpy as np
 
 from shoal.errors import ParameterError
-from shoal.files import write_atomic
+from shoal.plots.common import active_dofs, write_png
+from shoal.plots.common import pixels as _pixels  # a Figure's RGBA pixels, drawn on an Agg canvas
 
 __all__ = ["FIGURE_FILES", "envelope_indices", "start_paper_figures", "write_paper_figures"]
 
@@ -108,7 +117,8 @@ _DESIRED = {"linestyle": "--", "linewidth": 1.6, "color": "tab:orange"}
 _ACTUAL = {"linestyle": "-", "linewidth": 1.2, "color": "tab:blue"}
 _ZERO = {"linestyle": "--", "linewidth": 1.0, "color": "0.4"}
 _LIMIT = {"linestyle": ":", "linewidth": 1.2, "color": "tab:red"}
-_NU_UNITS = (("u", "m/s"), ("v", "m/s"), ("w", "m/s"), ("r", "rad/s"))
+#: Symbols of the body forces and moments, in the 6-DOF layout (the force of ``NU_DOFS[i]``).
+_FORCES = ("X", "Y", "Z", "K", "M", "N")
 
 
 @dataclass(frozen=True)
@@ -136,6 +146,8 @@ def write_paper_figures(ds, folder, *, vehicle=None, pair_a=None, pair_b=None) -
     - Fig 8: position errors (m) and heading error psi - psi_ref (deg, wrapped to [-180, 180)).
     - Fig 9: velocity errors u, v, w (m/s) and r (rad/s) against ``nu_ref``.
     - Fig 10: commanded forces X, Y, Z (N) and yaw moment N (N m) from ``tau``.
+    - Figs 6-10 add roll and pitch (phi, theta / p, q / K, M) for a model that moves them (see the
+      module docstring).
     - Fig 11 / 12: distance (m) between the vehicles of ``pair_a`` / ``pair_b``, desired dashed.
     - Fig 13: d(pair_a) - d(pair_b) (m) with the zero line (and the desired difference if not zero).
 
@@ -144,7 +156,8 @@ def write_paper_figures(ds, folder, *, vehicle=None, pair_a=None, pair_b=None) -
     there is no pair to draw, and Figs 12-13 where ``pair_b`` is missing or the same pair as ``pair_a``.
     A Result with a ``current`` (a run in a current) also gets ``current_field.png``, the field seen from
     above with the tracks (:func:`shoal.plots.currents.write_current_figure`), and one with thrusters
-    ``thruster_usage.png`` (:func:`shoal.plots.thrusters.write_thruster_usage`), written last.
+    ``thruster_usage.png`` (:func:`shoal.plots.thrusters.write_thruster_usage`: ``vehicle`` where given,
+    else every vehicle of a small fleet or the most saturated of a larger one), written last.
     Returns the paths written, in figure order (their names are among :data:`FIGURE_FILES`,
     ``current_field.png`` and ``thruster_usage.png``); nothing else
     in ``folder`` is touched. Raises :class:`~shoal.errors.ParameterError` for a Result without vehicles
@@ -248,35 +261,30 @@ def _figure_specs(ds, vehicle, pair_a, pair_b) -> list[tuple[str, str, object]]:
     pair_a, pair_b = _choose_pairs(ds, known, pair_a, pair_b)
 
     name = _name(ds, vehicle)
+    dofs = active_dofs(ds)
     eta, eta_ref = _dofs(ds, "eta", vehicle), _dofs(ds, "eta_ref", vehicle)
     nu, nu_ref = _dofs(ds, "nu", vehicle), _dofs(ds, "nu_ref", vehicle)
     tau = _dofs(ds, "tau", vehicle)
-    deg = np.degrees
-    psi_err = deg(_wrap(eta["psi"] - eta_ref["psi"]))
+    poses, velocities = _eta_rows(dofs), _nu_rows(dofs)
+    attitude = _attitude_words(dofs)
     series = {
         "fig06_position_heading.png": (
-            f"Fig. 6 - {name}: reference vs actual position and heading",
-            [
-                _compare("x (m)", eta_ref["x"], eta["x"], "x"),
-                _compare("y (m)", eta_ref["y"], eta["y"], "y"),
-                _compare("z (m, down)", eta_ref["z"], eta["z"], "z"),
-                _compare("psi (deg)", deg(eta_ref["psi"]), deg(eta["psi"]), "psi"),
-            ],
+            f"Fig. 6 - {name}: reference vs actual {attitude}",
+            [_compare(label, scale(eta_ref[d]), scale(eta[d]), d) for d, label, scale, _ in poses],
         ),
         "fig07_velocities.png": (
             f"Fig. 7 - {name}: reference vs actual body velocities",
-            [_compare(f"{d} ({u})", nu_ref[d], nu[d], d) for d, u in _NU_UNITS],
+            [_compare(f"{d} ({u})", nu_ref[d], nu[d], d) for d, u in velocities],
         ),
         "fig08_position_errors.png": (
-            f"Fig. 8 - {name}: position and heading errors",
-            [_error(f"{d} - {d}_ref (m)", eta[d] - eta_ref[d]) for d in "xyz"]
-            + [_error("psi - psi_ref (deg)", psi_err)],
+            f"Fig. 8 - {name}: {attitude} errors",
+            [_error(f"{d} - {d}_ref ({u})", error(eta[d], eta_ref[d])) for d, error, u in _eta_errors(dofs)],
         ),
         "fig09_velocity_errors.png": (
             f"Fig. 9 - {name}: velocity errors",
-            [_error(f"{d} - {d}_ref ({u})", nu[d] - nu_ref[d]) for d, u in _NU_UNITS],
+            [_error(f"{d} - {d}_ref ({u})", nu[d] - nu_ref[d]) for d, u in velocities],
         ),
-        "fig10_forces.png": _force_figure(ds, vehicle, name, tau),
+        "fig10_forces.png": _force_figure(ds, vehicle, name, tau, dofs),
     }
     if pair_a is not None:
         a1, a2 = _name(ds, pair_a[0]), _name(ds, pair_a[1])
@@ -303,14 +311,18 @@ def _figure_specs(ds, vehicle, pair_a, pair_b) -> list[tuple[str, str, object]]:
     return figures
 
 
-def _force_figure(ds, vehicle, name, tau):
-    """Fig 10: the forces on the vehicle. With actuators that change the demand (limits, lags),
-    the delivered force (solid), the controller's demand (dashed) and the limits (dotted)."""
-    dofs = (("u", "X", "N"), ("v", "Y", "N"), ("w", "Z", "N"), ("r", "N", "N m"))
+def _force_figure(ds, vehicle, name, tau, active):
+    """Fig 10: the forces and moments on the vehicle in its ``active`` DOFs. With actuators that change
+    the demand (limits, lags), the delivered force (solid), the controller's demand (dashed) and the
+    limits (dotted)."""
+    from shoal.kinematics import NU_DOFS
+
+    dofs = [(NU_DOFS[i], _FORCES[i], "N" if i < 3 else "N m") for i in active]
+    moments = _moment_words(active)
     demand = _dofs(ds, "tau_cmd", vehicle) if "tau_cmd" in ds else None
     if demand is None or all(np.array_equal(demand[d], tau[d]) for d, _, _ in dofs):
         rows = [_Row(f"{f} ({u})", (_Curve(tau[d], f"{f} (commanded)", _ACTUAL),), symlog=True) for d, f, u in dofs]
-        return f"Fig. 10 - {name}: commanded forces and yaw moment", rows
+        return f"Fig. 10 - {name}: commanded {moments}", rows
     limits = {}
     if "tau_limits" in ds:
         da = ds["tau_limits"]
@@ -325,8 +337,64 @@ def _force_figure(ds, vehicle, name, tau):
             curves += [_Curve(bound, f"{f} limit", _LIMIT), _Curve(-bound, "_nolegend_", _LIMIT)]
             ylim = (-1.3 * limits[d], 1.3 * limits[d])  # the delivered force stays readable
         rows.append(_Row(f"{f} ({u})", tuple(curves), symlog=True, ylim=ylim))
-    title = f"Fig. 10 - {name}: demanded and delivered forces and yaw moment (limits dotted"
+    title = f"Fig. 10 - {name}: demanded and delivered {moments} (limits dotted"
     return title + "; right: y range 1.3x the limit)", rows
+
+
+# The rows of Figs 6-10 are the DOFs the vehicle model moves (shoal.plots.common.active_dofs), in the
+# 6-DOF order; the names are shoal.kinematics' ETA_DOFS and NU_DOFS. Angles are drawn in degrees, angle
+# errors wrapped to [-180, 180).
+
+
+def _eta_rows(active) -> list[tuple[str, str, object, str]]:
+    """``(dof, y label, to the drawn unit, unit)`` of each active pose DOF: m, z down; angles in deg."""
+    from shoal.kinematics import ETA_DOFS
+
+    rows = []
+    for i in active:
+        d = ETA_DOFS[i]
+        if i < 3:
+            rows.append((d, f"{d} (m, down)" if d == "z" else f"{d} (m)", _same, "m"))
+        else:
+            rows.append((d, f"{d} (deg)", np.degrees, "deg"))
+    return rows
+
+
+def _eta_errors(active) -> list[tuple[str, object, str]]:
+    """``(dof, error(actual, reference) in the drawn unit, unit)`` of each active pose DOF."""
+    return [(d, _angle_error if unit == "deg" else np.subtract, unit) for d, _, _, unit in _eta_rows(active)]
+
+
+def _nu_rows(active) -> list[tuple[str, str]]:
+    """``(dof, unit)`` of each active body-velocity DOF: m/s, rad/s."""
+    from shoal.kinematics import NU_DOFS
+
+    return [(NU_DOFS[i], "m/s" if i < 3 else "rad/s") for i in active]
+
+
+def _attitude_words(active) -> str:
+    """What Figs 6 and 8 show: "position and heading" where yaw is the only angle, else attitude."""
+    angles = [i for i in active if i >= 3]
+    if not angles:
+        return "position"
+    return "position and heading" if angles == [5] else "position and attitude"
+
+
+def _moment_words(active) -> str:
+    """What Fig 10 shows: "forces and yaw moment" where yaw is the only moment, else moments."""
+    moments = [i for i in active if i >= 3]
+    if not moments:
+        return "forces"
+    return "forces and yaw moment" if moments == [5] else "forces and moments"
+
+
+def _same(values: np.ndarray) -> np.ndarray:
+    return values
+
+
+def _angle_error(actual: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """``actual - reference`` (rad) wrapped to [-pi, pi), in degrees."""
+    return np.degrees(_wrap(actual - reference))
 
 
 def _choose_pairs(ds, known, pair_a, pair_b):
@@ -462,24 +530,10 @@ def _run_now(fn, *args):
     return done
 
 
-def _pixels(fig) -> np.ndarray:
-    """Draw ``fig`` on an Agg canvas and return a copy of its RGBA pixels (H, W, 4)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-    canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
-    canvas.draw()
-    return np.array(canvas.buffer_rgba(), copy=True)
-
-
-def _write_png(pixels: np.ndarray, path: Path) -> None:
-    """Encode ``pixels`` as PNG at :data:`DPI` into ``path`` atomically (the bytes ``savefig`` writes at
+def _write_png(image: np.ndarray, path: Path) -> None:
+    """Encode ``image`` as PNG at :data:`DPI` into ``path`` atomically (the bytes ``savefig`` writes at
     :data:`PNG_COMPRESS_LEVEL`). A failure leaves whatever was at ``path`` untouched."""
-    from matplotlib.image import imsave
-
-    def write(tmp):
-        imsave(tmp, pixels, format="png", dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
-
-    write_atomic(path, write)
+    write_png(image, path, dpi=DPI, compress_level=PNG_COMPRESS_LEVEL)
 
 
 def _windows(time: np.ndarray) -> list[tuple[str, np.ndarray]]:
