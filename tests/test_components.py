@@ -223,23 +223,35 @@ def test_a_taken_name_cannot_be_replaced_silently():
 
 
 def test_entry_points_register_third_party_components(monkeypatch):
-    """A package that declares ``[project.entry-points."<group>"]`` is found on first lookup."""
+    """A package that declares ``[project.entry-points."<group>"]`` is found by its name, lazily."""
     group = "shoal.test_plugins"
     circle = PATHS.get("circle")
+    same = metadata.EntryPoint(name="circle", value=f"{circle.__module__}:{circle.__qualname__}", group=group)
     ep = metadata.EntryPoint(name="plugin_circle", value=f"{circle.__module__}:{circle.__qualname__}", group=group)
     broken = metadata.EntryPoint(name="broken", value="no_such_module_anywhere:Thing", group=group)
-
-    def fake(group=None, **kwargs):
-        return [ep] if group == "shoal.test_plugins" else []
-
-    monkeypatch.setattr(metadata, "entry_points", fake)
+    monkeypatch.setattr(metadata, "entry_points", lambda group=None, **kw: [same, ep, broken] if group == "shoal.test_plugins" else [])
     reg = Registry("path", group, base=PATHS.base)
-    assert reg.names() == ["plugin_circle"] and reg.get("plugin_circle") is circle
-
-    group_b = "shoal.test_broken"
-    monkeypatch.setattr(metadata, "entry_points", lambda group=None, **kw: [broken] if group == group_b else [])
-    with pytest.raises(ScenarioError, match="plugin 'broken'.*cannot be loaded"):
-        Registry("path", group_b).names()
+    assert reg.names() == ["circle", "plugin_circle", "broken"]  # listed, none imported
+    assert reg._items == {}
+    assert reg.get("circle") is circle  # the class's own name: the class itself
+    renamed = reg.get("plugin_circle")  # another name: the class under that name
+    assert renamed is not circle and issubclass(renamed, circle)
+    assert renamed.name == "plugin_circle" and renamed().type == "plugin_circle" and renamed().radius == circle().radius
+    with pytest.raises(ScenarioError, match=r"^path 'broken': the plugin entry point broken = no_such_module_anywhere:Thing "
+                       r"\(group shoal.test_plugins, an unknown package\) cannot be used: importing it raised "
+                       r"ModuleNotFoundError"):
+        reg.get("broken")
+    assert reg.names() == ["circle", "plugin_circle"]  # known broken: no longer offered
+    assert [n for n, _ in reg.items()] == ["circle", "plugin_circle"]
+    # a built-in name is never looked up among the entry points (a plugin cannot replace it)
+    monkeypatch.setattr(metadata, "entry_points", lambda group=None, **kw: [ep] if group == PATHS.group else [])
+    PATHS.reset_entry_points()
+    try:
+        assert PATHS.get("circle") is circle and "plugin_circle" in PATHS.names()
+    finally:
+        monkeypatch.undo()
+        PATHS.reset_entry_points()
+    assert "plugin_circle" not in PATHS.names()
 
 
 def test_the_schema_is_rebuilt_when_a_component_registers():
