@@ -18,8 +18,8 @@ What it guarantees (the README's "What Shoal guarantees on bad input and interru
 
 The modules: :mod:`~shoal.cli.common` (the application, exit codes, file lists, printing a line),
 :mod:`~shoal.cli.interrupts` (SIGINT, the heavy imports, :func:`_guard`), :mod:`~shoal.cli.output`
-(output locations, staging), :mod:`~shoal.cli.overrides` (a scenario with
-``--duration`` and ``--dt``), :mod:`~shoal.cli.progress` (progress bars), :mod:`~shoal.cli.figures` (a run's
+(output locations, staging), :mod:`~shoal.cli.overrides` (a scenario with ``--duration``, ``--dt``
+and ``--set``), :mod:`~shoal.cli.progress` (progress bars), :mod:`~shoal.cli.figures` (a run's
 figures), one module per command (:mod:`~shoal.cli.run`, ``scenarios``, ``validate``, ``new``,
 ``compare``, ``bench``, ``sweep``) and :mod:`~shoal.cli.entry` (:func:`main`, the console script).
 The commands are registered on :data:`app` in the order ``shoal --help`` lists them.
@@ -78,7 +78,7 @@ from shoal.cli.output import (
     default_out,
     slug,
 )
-from shoal.cli.overrides import _load
+from shoal.cli.overrides import _load, parse_set, parse_value, with_sets
 from shoal.cli.progress import _simulate, _sweep_progress
 from shoal.cli.run import _summary
 from shoal.cli.sweep import SWEEP_FILES, _discard_new_sweep, _missing_folders, _refuse_other_sweep
@@ -95,5 +95,8 @@ __all__ = [
     "default_out",
     "install_sigint_handler",
     "main",
+    "parse_set",
+    "parse_value",
     "slug",
+    "with_sets",
 ]

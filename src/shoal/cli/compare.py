@@ -10,7 +10,7 @@ import typer
 from shoal.cli.common import COMPARE_FILES, _console, app
 from shoal.cli.interrupts import _checkpoint, _guard, _import_heavy
 from shoal.cli.output import _report, _stage_result, _Staging, slug
-from shoal.cli.overrides import _load
+from shoal.cli.overrides import SET_HELP, _load
 from shoal.cli.progress import _simulate
 from shoal.errors import OutputError, ShoalError, one_line
 
@@ -33,6 +33,9 @@ def compare(
     out: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")] = Path("runs/compare"),
     duration: Annotated[float | None, typer.Option(help="Override simulation.duration (s) of every run.")] = None,
     dt: Annotated[float | None, typer.Option(help="Override simulation.dt (s) of every run.")] = None,
+    sets: Annotated[
+        list[str] | None, typer.Option("--set", metavar="KEY=VALUE", help=SET_HELP + " Applies to every scenario.")
+    ] = None,
 ):
     """Run several scenarios (or one under several strategies or controllers) and compare their metrics.
 
@@ -51,7 +54,7 @@ def compare(
 
         variants = []
         for name in scenarios:
-            sc = _load(name, duration, dt)
+            sc = _load(name, duration, dt, sets)
             by_strategy = [cmp.with_strategy(sc, s) for s in strategy] if strategy else [sc]
             for v in by_strategy:
                 for w in [cmp.with_controller(v, c) for c in controller] if controller else [v]:

@@ -33,13 +33,15 @@ def _number(value: float) -> str:
     return format(value, "g").replace("+", "")
 
 
-def default_out(name: str, duration: float | None = None, dt: float | None = None) -> Path:
+def default_out(name: str, duration: float | None = None, dt: float | None = None, sets: list[str] = ()) -> Path:
     """``runs/<slug of the name>``, with the command-line overrides in the folder name.
 
     ``shoal run paper --duration 100`` writes ``runs/paper-duration100``, so a run with overrides
-    never lands on the folder of the scenario as written.
+    never lands on the folder of the scenario as written; each ``--set KEY=VALUE`` (``sets``, as
+    given) adds ``-KEY_VALUE`` (``--set simulation.solver=dopri5``: ``runs/paper-simulation.solver_dopri5``).
     """
     suffix = "".join(f"-{key}{_number(v)}" for key, v in (("duration", duration), ("dt", dt)) if v is not None)
+    suffix += "".join(f"-{option.strip()}" for option in sets)
     return Path("runs") / slug(slug(name) + suffix)
 
 

@@ -13,7 +13,7 @@ from shoal.cli.common import SHOAL_FIGURES, _console, app
 from shoal.cli.figures import _draw_figures, _figure_worker
 from shoal.cli.interrupts import _checkpoint, _guard, _import_heavy
 from shoal.cli.output import _refuse_other_scenario, _report, _stage_result, _Staging, default_out
-from shoal.cli.overrides import _load
+from shoal.cli.overrides import SET_HELP, _load
 from shoal.cli.progress import _simulate
 
 
@@ -72,6 +72,7 @@ def run(
     ] = None,
     duration: Annotated[float | None, typer.Option(help="Override simulation.duration (s).")] = None,
     dt: Annotated[float | None, typer.Option(help="Override simulation.dt (s).")] = None,
+    sets: Annotated[list[str] | None, typer.Option("--set", metavar="KEY=VALUE", help=SET_HELP)] = None,
     figures: Annotated[
         bool, typer.Option(help="Draw the paper's Figs 5-13 into OUT/figures (unless outputs.figures = false).")
     ] = True,
@@ -84,9 +85,9 @@ def run(
         from shoal import metrics as metrics_mod
         from shoal.scenario import to_toml
 
-        sc = _load(scenario, duration, dt)
+        sc = _load(scenario, duration, dt, sets)
         worker = cleanup.enter_context(_figure_worker(figures and sc.outputs.figures))
-        out_dir = out if out is not None else default_out(sc.name, duration, dt)
+        out_dir = out if out is not None else default_out(sc.name, duration, dt, sets or [])
         _refuse_other_scenario(out_dir, sc.name, force)
         stage = _Staging(out_dir)
         staging = stage.open()
