@@ -7,7 +7,7 @@ import pytest
 
 from shoal import metrics
 from shoal.runner import run
-from shoal.scenario import load, validate
+from shoal.scenario import build, load, validate
 from shoal.sim.result import make_dataset
 from shoal.sim.system import plant_variables
 
@@ -144,3 +144,86 @@ def test_parameter_error_is_absent_without_estimates_and_the_table_shows_a_dash(
     rows = {r[0]: r[1:] for r in compare.table_rows(["pd", "adaptive"], [plain, doubled])}
     assert rows["parameter-estimate error, final, mean over vehicles (1)"] == ["-", "1"]
     assert rows["parameter-estimate error, adapted parameters, RMS over run, mean over vehicles (1)"] == ["-", "1"]
+
+
+# -- runs without a reference ---------------------------------------------------------------------
+
+
+def _turning_doc():
+    from shoal import manoeuvres as mv
+
+    return mv.manoeuvre_document([(np.radians(15.0), 0.0, 1525.0), (0.0, 0.0, 1525.0)], duration=20.0, log_every=10)
+
+
+@pytest.fixture(scope="module")
+def turning():
+    """Two REMUS 100 holding commands (open loop): R1 turns on 15 deg of rudder, R2 runs straight."""
+    return run(validate(_turning_doc()))
+
+
+def test_an_open_loop_run_reports_no_path_metrics(turning):
+    """Its eta_ref is the default line it was built with, not a target: no tracking, formation or
+    settling numbers, each with its note; the effort, separation and manoeuvre measures stay."""
+    from shoal import losses
+    from shoal import manoeuvres as mv
+
+    assert not metrics.has_reference(turning) and metrics.controller_name(turning) == "open_loop"
+    # against the invented reference the errors would be tens of metres
+    assert np.max(metrics.position_error(turning)[-1]) > 10.0
+    m = metrics.compute(turning)
+    for key in ("tracking_error", "formation_error_edges", "formation_error_all_pairs", "settling_time_s"):
+        assert m[key] is None, key
+    for key in ("tracking_error_note", "formation_error_edges_note", "formation_error_all_pairs_note",
+                "settling_time_note"):
+        assert m[key] == "no reference path: open-loop run"
+    for v in m["vehicles"].values():
+        assert v["rms_position_error_m"] is None and v["final_position_error_m"] is None
+        assert v["max_abs_tau"] > 0
+    pair = m["neighbour_pairs"]["R1-R2"]
+    assert pair["initial_distance_error_m"] is None and pair["max_abs_distance_error_after_settling_m"] is None
+    p = turning["eta"].values[-1, :, :3]
+    assert pair["final_distance_m"] == pytest.approx(float(np.linalg.norm(p[0] - p[1])), rel=1e-12)
+    assert "distance_difference" not in m
+    # what the run did is still measured
+    effort = turning["control_effort"].values
+    assert m["control_effort_total_N2s"] == pytest.approx(float(np.sum(effort[-1] - effort[0])), rel=1e-12)
+    assert m["control_effort_total_N2s"] > 0
+    assert m["min_separation_m"] == pytest.approx(metrics.min_separation(turning)) and m["min_separation_m"] < 500.0
+    speed = mv.steady_speed(turning, after=10.0)
+    assert speed[1] == pytest.approx(2.5536, rel=0.02)  # R2's straight run at 1525 rpm (test_manoeuvres: 2.5536 m/s)
+    # the losses leave the same entries out
+    values, t, spec = losses.from_result(turning)
+    assert not spec.has_reference
+    assert losses.spec_from_built(build(validate(_turning_doc()))) == spec
+    got = losses.compute(values, t, spec)
+    assert not any(k.startswith(("tracking", "formation", "settling")) for k in got)
+    assert float(got["control_effort_total_N2s"]) == pytest.approx(m["control_effort_total_N2s"], rel=1e-9)
+    assert float(got["min_separation_m"]) == pytest.approx(m["min_separation_m"], rel=1e-9)
+
+
+def test_has_reference_reads_what_the_result_records(turning):
+    ds = turning.copy()
+    ds.attrs = dict(turning.attrs, tracks_reference=1)  # a Result that records it is believed
+    assert metrics.has_reference(ds)
+    ds.attrs = {k: v for k, v in turning.attrs.items() if k != "scenario_toml"}
+    assert metrics.has_reference(ds)  # no scenario: a hand-made Result keeps its metrics
+    assert metrics.controller_name(ds) is None
+    ds.attrs = dict(turning.attrs, scenario_toml='[controller]\nname = "open_loop"\n')
+    assert not metrics.has_reference(ds)
+    ds.attrs = dict(turning.attrs, scenario_toml='[controller]\nname = "pd"\n')
+    assert metrics.has_reference(ds)
+    assert metrics.compute(ds)["tracking_error"]["final_max_m"] > 10.0
+
+
+def test_the_template_scenario_settles_within_its_duration():
+    """The scenario `shoal new` writes settles (every error within 0.05 m) well inside its 60 s."""
+    import tomllib
+
+    from shoal.scenario.template import template_toml
+
+    sc = validate(tomllib.loads(template_toml("first_run")), "template.toml")
+    m = metrics.compute(run(sc))
+    duration = sc.simulation.duration
+    assert m["settling_time_s"] is not None and 0.0 < m["settling_time_s"] < 0.5 * duration
+    assert m["tracking_error"]["final_max_m"] < 0.01
+    assert m["tracking_error"]["max_after_settling_m"] <= m["settling_tolerance_m"]

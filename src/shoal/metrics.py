@@ -22,6 +22,14 @@ Definitions (from the logged samples, so their time resolution is the log interv
   the parameters, each in its own units), at the end of the run and as its RMS over the logged
   samples; over all parameters, and over the adapted ones only (``gamma_j > 0``: an entry with
   Gamma_j = 0 stays at its initial value, so its error is set by the initial estimate, not the law).
+
+A run without a reference (an open-loop run: the ``open_loop`` controller holds commands, and its
+``eta_ref`` is only the default path it was built with; :func:`has_reference`) has no tracking
+error, formation error or settling time: those entries are ``None``, each with a ``*_note``
+saying why (and so are the vehicles' position errors and the edges' distance errors, which
+``tracking_error_note`` and ``formation_error_edges_note`` cover); the effort, the separation
+and the saturation are reported as for any run, and the manoeuvre measures are
+:mod:`shoal.manoeuvres`'.
 """
 
 from __future__ import annotations
@@ -32,6 +40,47 @@ import xarray as xr
 from shoal.formation.geometry import desired_distances
 
 DEFAULT_TOLERANCE_M = 0.05
+#: The note of the entries a run without a reference leaves out (:func:`has_reference`).
+NO_REFERENCE_NOTE = "no reference path: open-loop run"
+
+
+def controller_name(ds: xr.Dataset) -> str | None:
+    """The run's controller, from the resolved scenario the Result carries (``scenario_toml``), or None."""
+    text = ds.attrs.get("scenario_toml")
+    if not isinstance(text, str) or not text:
+        return None
+    import tomllib
+
+    try:
+        name = tomllib.loads(text).get("controller", {}).get("name")
+    except (tomllib.TOMLDecodeError, AttributeError):
+        return None
+    return name if isinstance(name, str) else None
+
+
+def has_reference(ds: xr.Dataset) -> bool:
+    """Whether the Result's ``eta_ref`` is a reference its vehicles were steered to.
+
+    A Result that records it says so (``attrs["tracks_reference"]``). Otherwise the run's
+    controller decides, read from the ``scenario_toml`` the Result carries (nothing else in a
+    Result records it): a controller class with ``tracks_reference = False`` (``open_loop``,
+    which holds a table of commands whatever the reference) has none, and so does a controller
+    named ``open_loop`` that is not registered in this process. A Result without a scenario
+    (a hand-made Dataset) is taken to have one.
+    """
+    recorded = ds.attrs.get("tracks_reference")
+    if isinstance(recorded, str):
+        return recorded.strip().lower() not in ("0", "false", "no")
+    if recorded is not None:
+        return bool(recorded)
+    name = controller_name(ds)
+    if name is None:
+        return True
+    from shoal.control.base import CONTROLLERS
+
+    if name in CONTROLLERS:
+        return bool(getattr(CONTROLLERS[name], "tracks_reference", True))
+    return name != "open_loop"
 
 
 def position_error(ds: xr.Dataset) -> np.ndarray:
@@ -246,17 +295,23 @@ def compute(ds: xr.Dataset, tolerance_m: float = DEFAULT_TOLERANCE_M) -> dict:
         )
     t = ds["time"].values
     names = [str(n) for n in ds["vehicle_name"].values]
+    tracked = has_reference(ds)
     err = position_error(ds)
     edges = edge_pairs(ds)
     actual, desired = distances(ds, edges)
-    t_settle = settling_time(ds, tolerance_m)
+    t_settle = settling_time(ds, tolerance_m) if tracked else None
     after = t >= (t_settle if t_settle is not None else t[-1])
     effort = control_effort(ds)
-    all_pairs_summary, all_pairs_note = _all_pairs_summary(ds, after)
+    if tracked:
+        all_pairs_summary, all_pairs_note = _all_pairs_summary(ds, after)
+    else:
+        all_pairs_summary, all_pairs_note = None, NO_REFERENCE_NOTE
+    # Without a reference, eta_ref is no target: no entry measured against it.
+    tracking = lambda v: float(v) if tracked else None
     vehicles = {
         name: {
-            "rms_position_error_m": float(np.sqrt(np.mean(err[:, i] ** 2))),
-            "final_position_error_m": float(err[-1, i]),
+            "rms_position_error_m": tracking(np.sqrt(np.mean(err[:, i] ** 2))),
+            "final_position_error_m": tracking(err[-1, i]),
             "max_abs_tau": float(np.max(np.abs(ds["tau"].values[:, i]))),
             "control_effort_N2s": float(effort[i]),
         }
@@ -268,8 +323,8 @@ def compute(ds: xr.Dataset, tolerance_m: float = DEFAULT_TOLERANCE_M) -> dict:
         pairs[f"{names[i]}-{names[j]}"] = {
             "desired_distance_m": float(desired[-1, k]),
             "final_distance_m": float(actual[-1, k]),
-            "initial_distance_error_m": float(derr[0]),
-            "max_abs_distance_error_after_settling_m": float(np.max(np.abs(derr[after]))),
+            "initial_distance_error_m": tracking(derr[0]),
+            "max_abs_distance_error_after_settling_m": tracking(np.max(np.abs(derr[after]))),
         }
     out = {
         "scenario": str(ds.attrs.get("scenario_name", "")),
@@ -286,8 +341,10 @@ def compute(ds: xr.Dataset, tolerance_m: float = DEFAULT_TOLERANCE_M) -> dict:
             "rms_m": float(np.sqrt(np.mean(err**2))),
             "final_max_m": float(np.max(err[-1])),
             "max_after_settling_m": float(np.max(err[after])),
-        },
-        "formation_error_edges": _formation_summary(ds, edges, after),
+        }
+        if tracked
+        else None,
+        "formation_error_edges": _formation_summary(ds, edges, after) if tracked else None,
         "formation_error_all_pairs": all_pairs_summary,
         "min_separation_m": min_separation(ds),
         "vehicles": vehicles,
@@ -297,6 +354,9 @@ def compute(ds: xr.Dataset, tolerance_m: float = DEFAULT_TOLERANCE_M) -> dict:
         "compile_time_s": float(ds.attrs.get("compile_time_s", float("nan"))),
         "steps": int(ds.attrs.get("steps", 0)),
     }
+    if not tracked:
+        for key in ("settling_time", "tracking_error", "formation_error_edges"):
+            out[f"{key}_note"] = NO_REFERENCE_NOTE
     if all_pairs_note is not None:
         out["formation_error_all_pairs_note"] = all_pairs_note
     out["parameter_error"] = _parameter_summary(ds, adapted_only=False)
@@ -314,7 +374,7 @@ def compute(ds: xr.Dataset, tolerance_m: float = DEFAULT_TOLERANCE_M) -> dict:
         out["actuator_saturation_definition"] = (
             "percentage of logged samples, over all vehicles, in which the demand exceeds a limit in some DOF"
         )
-    if len(edges) >= 2 and edges[0][1] == edges[1][0]:
+    if tracked and len(edges) >= 2 and edges[0][1] == edges[1][0]:
         d01 = actual[:, 0] - actual[:, 1]
         a, b, c = names[edges[0][0]], names[edges[0][1]], names[edges[1][1]]
         out["distance_difference"] = {

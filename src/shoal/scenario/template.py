@@ -48,7 +48,15 @@ from shoal.sim.solvers import SOLVERS
 _RUN = {
     "description": "3 AUVs line abreast on a straight line, virtual structure (template: edit me)",
     "simulation": {"duration": 60.0, "dt": 0.02, "solver": "rk4"},
-    "controller": {"K_D": [200.0, 200.0, 200.0, 50.0], "Lambda": [0.5, 0.5, 0.5, 1.0]},
+    # Gamma: five times the paper's adaptation gains (the default), so that the adaptation takes
+    # out the tracking error the half-size initial estimates leave and the formation settles
+    # (every error within 0.05 m) at about 12 s of the 60 s run; under the paper's gains the
+    # error decays at about 0.025 /s and is still 0.09 m at 60 s.
+    "controller": {
+        "K_D": [200.0, 200.0, 200.0, 50.0],
+        "Lambda": [0.5, 0.5, 0.5, 1.0],
+        "Gamma": [1000.0, 50.0, 100.0, 0.0, 0.0, 0.0, 50.0, 50.0],
+    },
     "path": {"type": "line"},
     "formation": {"strategy": "virtual_structure", "geometry": "line_abreast"},
     "fleet": {"count": 3, "initial": "on_reference", "offset": [-2.0, 1.5, 0.5]},
