@@ -213,29 +213,30 @@ def test_same_seed_same_current_other_seed_other_current():
 
 
 def test_runs_that_differ_only_in_the_current_seed_share_one_program_and_batch():
-    """The Gauss-Markov samples are arguments of the compiled program (RunArgs), not constants:
-    two seeds give one shape key, and one vmapped batch gives each run's own trajectory, equal to
-    the run alone with its samples compiled in as constants."""
+    """The Gauss-Markov samples are leaves of the closed loop (data), not constants: two seeds and
+    a changed mean give one shape key, and one vmapped batch over the stacked loops gives each run's
+    own trajectory, equal to the run alone."""
     import jax
 
     from shoal.sim.engine import SolverSettings, solve
-    from shoal.sim.system import RunArgs
     from shoal.sweep.batch import shape_key
 
     env = {"type": "gauss_markov", "mean": 0.3, "std": 0.1, "time_constant": 5.0, "direction_std": 20.0,
            "per_vehicle": True}
     built = [build(validate(_doc({**env, "seed": s}, duration=10.0), "t")) for s in (3, 8)]
-    assert isinstance(built[0].system.args, RunArgs)
+    assert built[0].system.args is built[0].system  # the loop is its own argument
     assert shape_key(built[0]) == shape_key(built[1])  # one compiled program for both seeds
     other = build(validate(_doc({**env, "seed": 3, "mean": 0.31}, duration=10.0), "t"))
-    assert shape_key(other) != shape_key(built[0])  # a setting of the process is still compiled in
+    assert shape_key(other) == shape_key(built[0])  # the process's settings are data too
+    longer = build(validate(_doc({**env, "seed": 3}, duration=20.0), "t"))
+    assert shape_key(longer) != shape_key(built[0])  # more samples: another structure
     system, settings = built[0].system, SolverSettings(**built[0].settings.model_dump())
     stack = lambda trees: jax.tree_util.tree_map(lambda *a: np.stack(a), *trees)
     batch = jax.vmap(lambda x, a: solve(system, x, a, settings))(
-        stack([b.x0 for b in built]), stack([b.system.args for b in built])
+        stack([b.x0 for b in built]), stack([b.system for b in built])
     )
     for k, b in enumerate(built):
-        alone = solve(b.system, b.x0, b.system.params, settings)  # samples as constants
+        alone = solve(b.system, b.x0, b.system, settings)
         np.testing.assert_allclose(np.asarray(batch.xs["eta"][k]), np.asarray(alone.xs["eta"]), rtol=1e-12, atol=1e-12)
     assert np.abs(np.asarray(batch.xs["eta"][0] - batch.xs["eta"][1])).max() > 1e-3  # the seeds matter
 

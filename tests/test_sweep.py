@@ -176,9 +176,13 @@ def test_runs_share_a_batch_only_when_what_was_built_is_equal(tmp_path):
     # Masses, fleet seeds and offsets enter only params and x0: one compiled program.
     same = _batches(tmp_path, '[grid]\n"fleet.seed" = [1, 2]\n"model.mass" = [[99.0, 108.5, 126.5, 29.1], [90.0, 100.0, 120.0, 25.0]]\n')
     assert len({b.group for b in same}) == 1 and sum(len(b.items) for b in same) == 4
-    # A gain is part of the compiled program: one group per value.
-    gains = _batches(tmp_path, '[grid]\n"controller.K_D" = [[200.0, 200.0, 200.0, 50.0], [100.0, 100.0, 100.0, 50.0]]\n')
-    assert len({b.group for b in gains}) == 2
+    # A gain and a path's speed are data too: one program for all of them.
+    gains = _batches(tmp_path, '[grid]\n"controller.K_D" = [[200.0, 200.0, 200.0, 50.0], [100.0, 100.0, 100.0, 50.0]]\n'
+                     '"path.speed" = [0.5, 0.6]\n')
+    assert len({b.group for b in gains}) == 1 and sum(len(b.items) for b in gains) == 4
+    # The solver is structure: one group per solver.
+    solvers = _batches(tmp_path, '[grid]\n"simulation.solver" = ["rk4", "tsit5"]\n')
+    assert len({b.group for b in solvers}) == 2
     # Batches of a group are balanced and compiled for one size (7 runs, at most 3 a batch: 3 + 3 + 1 padded to 3).
     seeds = _batches(tmp_path, '[grid]\n"fleet.seed" = [1, 2, 3, 4, 5, 6, 7]\n', size=3)
     assert [len(b.items) for b in seeds] == [3, 3, 1] and {b.pad_to for b in seeds} == {3}
@@ -379,7 +383,7 @@ def test_the_readme_example_is_the_example_file_and_batches_as_the_readme_says()
     assert "```toml\n" + example + "```" in readme
     spec = load_spec(root / "examples" / "paper_monte_carlo.toml")
     batches = batch_mod.plan_batches(items_of(expand(spec)), spec.source, 32)
-    assert [len(b.items) for b in batches] == [20, 20, 20] and len({b.group for b in batches}) == 3
+    assert [len(b.items) for b in batches] == [30, 30] and len({b.group for b in batches}) == 1
 
 
 def test_parse_spec_needs_a_scenario():
@@ -388,6 +392,45 @@ def test_parse_spec_needs_a_scenario():
 
 
 # -- the store: divergence, resuming ------------------------------------------------------------------
+
+
+@pytest.mark.slow
+def test_a_64_run_grid_over_a_gain_and_a_current_compiles_one_program(tmp_path, monkeypatch):
+    """8 values of controller.K_D x 8 of a constant current's speed: every number is data, so the
+    64 runs are one group, one batch, one compiled solve (counted where the sweep compiles, and as
+    XLA's own compile events: two, the vmapped solve and its outputs)."""
+    import jax
+
+    (tmp_path / "tiny.toml").write_text(
+        TINY.format(duration=1.0) + '[environment]\ntype = "constant"\nspeed = 0.1\ndirection = 45.0\n'
+    )
+
+    def spec_of(n: int, name: str):
+        gains = [[k, k, k, k / 4] for k in np.linspace(100.0, 300.0, n).tolist()]
+        speeds = np.linspace(0.0, 0.35, n).tolist()
+        path = tmp_path / name
+        path.write_text(f'scenario = "tiny.toml"\n[grid]\n"controller.K_D" = {gains}\n"environment.speed" = {speeds}\n')
+        return load_spec(path)
+
+    # A 2 x 2 grid first, so that what compiles once per process (the build's small programs) has.
+    run_sweep(spec_of(2, "warm.toml"), tmp_path / "warm", workers=0, batch_size=64)
+    compiles = []
+    original = batch_mod._programs
+    monkeypatch.setattr(batch_mod, "_COMPILED", type(batch_mod._COMPILED)())  # the solve not compiled yet
+    monkeypatch.setattr(batch_mod, "_programs", lambda *a, **k: compiles.append(a[1]) or original(*a, **k))
+    events = []
+    listener = lambda name, *_, **__: events.append(name) if name.endswith("backend_compile_duration") else None
+    jax.monitoring.register_event_duration_secs_listener(listener)
+    try:
+        outcome = run_sweep(spec_of(8, "s.toml"), tmp_path / "out", workers=0, batch_size=64)
+    finally:
+        jax.monitoring.unregister_event_duration_listener(listener)
+    rows = outcome.table.to_pylist()
+    assert outcome.counts == {"ok": 64} and len({r["batch"] for r in rows}) == 1
+    assert len(compiles) == 1 and len(batch_mod._COMPILED) == 1  # one program for the 64 runs
+    assert len(events) == 2, events  # XLA compiled twice: the vmapped solve and its logged outputs
+    finals = {(tuple(r["controller.K_D"]), r["environment.speed"]): r["metric.tracking_error.rms_m"] for r in rows}
+    assert len(set(finals.values())) == 64  # each run its own numbers
 
 
 @pytest.mark.slow

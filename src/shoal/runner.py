@@ -29,7 +29,7 @@ def run(scenario: Scenario, *, progress=None):
     b = build(scenario)
     system = b.system
     traj = simulate(system, b.x0, system.args, b.settings, names=b.names, progress=progress)
-    outputs = jax.jit(system.outputs_over_time)(jnp.asarray(traj.t), traj.x)
+    outputs = logged_outputs(system, traj.t, traj.x)
     return make_result(
         scenario,
         b,
@@ -41,6 +41,17 @@ def run(scenario: Scenario, *, progress=None):
         wall_time_s=traj.wall_time_s,
         compile_time_s=traj.compile_time_s,
     )
+
+
+@jax.jit
+def _outputs(system, ts, xs):
+    return system.outputs_over_time(ts, xs)
+
+
+def logged_outputs(system, ts, xs):
+    """:meth:`ClosedLoop.outputs_over_time` compiled with the loop's numbers as arguments (a run
+    with other gains reuses the program)."""
+    return _outputs(system, jnp.asarray(ts), xs)
 
 
 def make_result(scenario: Scenario, b, xs, outputs, *, solver, steps, rejected, wall_time_s, compile_time_s):

@@ -163,10 +163,17 @@ class BoundThrusters:
     allocation: str
 
     demand: ClassVar[str] = "force"
+    #: The layout's matrices stay constants of the program (shoal.pytree): their exact zeros are
+    #: skipped in the products; the limits and the lag are numbers of the run's data.
+    __static_fields__: ClassVar[tuple] = ("T", "T_pinv")
+
+    def __post_init__(self):
+        # a lag or none is the program's structure (a state or none), decided where the number is concrete
+        object.__setattr__(self, "_dynamic", bool(self.time_constant > 0))
 
     @property
     def dynamic(self) -> bool:
-        return self.time_constant > 0
+        return self._dynamic
 
     def init_state(self, n: int):
         """The thrusts (N, 8), at rest (0 N), when the thrusters have dynamics."""

@@ -23,7 +23,7 @@ from typing import Annotated, ClassVar, Literal
 
 import jax.numpy as jnp
 import numpy as np
-from pydantic import AfterValidator, Field, model_validator
+from pydantic import AfterValidator, Field, PrivateAttr, model_validator
 
 from shoal.actuators.base import ACTUATORS, Actuator
 from shoal.config import NonNegative, fixed
@@ -80,9 +80,16 @@ class Limited(Actuator):
             )
         return self
 
+    _dynamic: bool = PrivateAttr(False)
+
+    def model_post_init(self, context):
+        # a lag or none is the program's structure (a state or none), decided where the number is concrete
+        del context
+        self._dynamic = bool(self.time_constant > 0)
+
     @property
     def dynamic(self) -> bool:
-        return self.time_constant > 0
+        return self._dynamic
 
     def init_state(self, n: int):
         return jnp.zeros((n, 6)) if self.dynamic else None

@@ -180,19 +180,25 @@ class RobustAdaptation:
     upper: tuple | None = None
     band: float = 0.1
 
+    def __post_init__(self):
+        # Which modifications are on is the program's structure, decided here where the numbers are
+        # concrete; their values stay numbers of the run's data (shoal.pytree).
+        object.__setattr__(self, "_on", (bool(self.dead_zone > 0), bool(self.sigma > 0), bool(self.e_mod > 0)))
+
     @property
     def off(self) -> bool:
-        return self.sigma == 0 and self.e_mod == 0 and self.dead_zone == 0 and self.lower is None
+        return not any(self._on) and self.lower is None
 
     def apply(self, alpha_hat_dot, alpha_hat, s, gamma):
         """``Gamma u`` of the plain law (eq 11) -> the modified rate (Gamma diagonal, so each
         modification acts on ``u`` and ``Gamma`` scales it; a frozen entry, Gamma_j = 0, stays frozen)."""
         out = alpha_hat_dot
-        if self.dead_zone > 0:
+        dead_zone_on, sigma_on, e_mod_on = self._on
+        if dead_zone_on:
             out = robust.dead_zone(out, s, self.dead_zone)
-        if self.sigma > 0:
+        if sigma_on:
             out = robust.sigma_modification(out, alpha_hat, 0.0, gamma * self.sigma)
-        if self.e_mod > 0:
+        if e_mod_on:
             out = robust.e_modification(out, alpha_hat, 0.0, gamma * self.e_mod, s)
         if self.lower is not None:
             out = robust.smooth_projection(out, alpha_hat, jnp.asarray(self.lower), jnp.asarray(self.upper), self.band)

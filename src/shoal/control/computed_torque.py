@@ -71,7 +71,8 @@ class ComputedTorque(Controller):
         active = self.model.active_dofs
         _, nu_r, nu_r_dot = sliding_reference(eta, nu, ref, to_six(self.Lambda, active), kin)
         s = active_mask(active) * (nu - nu_r)
-        model_params = params if self.parameter_scale == 1.0 else scale_params(params, self.parameter_scale)
+        # always scaled (x * 1.0 is x exactly), so that parameter_scale is a number of the run's data
+        model_params = scale_params(params, self.parameter_scale)
         accel = nu_r_dot - to_six(self.K_s, active) * s
         return s, inverse_dynamics(self.model, eta, nu, accel, model_params, active)
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 from typing import ClassVar
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -140,6 +141,13 @@ def check_table(rows, *, first: str, first_unit: str, increasing_what: str) -> l
 
 def table_columns(rows):
     """``(first, speed, direction_unwrapped_rad, vertical)`` float64 arrays of a checked table."""
+    if any(isinstance(v, jax.core.Tracer) for row in rows for v in row):  # a table of the run's data
+        a = jnp.stack([jnp.stack([jnp.asarray(v, dtype=float) for v in row]) for row in rows])
+        d = a[:, 2]
+        steps = (jnp.diff(d) + 180.0) % 360.0 - 180.0  # unwrap_degrees, traced
+        unwrapped = jnp.concatenate([d[:1], d[0] + jnp.cumsum(steps)])
+        vertical = a[:, 3] if a.shape[1] == 4 else jnp.zeros(a.shape[0])
+        return a[:, 0], a[:, 1], jnp.deg2rad(unwrapped), vertical
     a = np.asarray(rows, dtype=float)
     vertical = a[:, 3] if a.shape[1] == 4 else np.zeros(a.shape[0])
     return a[:, 0], a[:, 1], np.radians(unwrap_degrees(a[:, 2])), vertical

@@ -38,7 +38,7 @@ class ConstantCurrent(Environment):
 
     def velocity(self):
         """The current's velocity ``(3,)`` in {I} (m/s, NED)."""
-        return velocity_ned(self.speed, math.radians(self.direction), self.vertical)
+        return velocity_ned(self.speed, jnp.deg2rad(self.direction), self.vertical)
 
     def current(self, t, eta):
         """The same velocity ``(N, 3)`` (m/s, {I}) at every vehicle, at any time ``t`` (s)."""

@@ -184,7 +184,13 @@ class GaussMarkovCurrent(Environment):
         speed = draw(SPEED_STREAM, rho)
         direction = draw(DIRECTION_STREAM, rho_d) if self.direction_std > 0 else np.zeros((4, m))
         return GaussMarkovField(
-            config=self, h=h, rho=rho, rho_direction=rho_d, speed_dev=speed, direction_dev=direction
+            config=self,
+            h=h,
+            rho=rho,
+            rho_direction=rho_d,
+            speed_dev=speed,
+            direction_dev=direction,
+            direction_varies=bool(self.direction_std > 0),
         )
 
     def _too_many_samples(self, wanted: float, m: int, duration: float) -> str:
@@ -228,24 +234,11 @@ class GaussMarkovField:
     rho_direction: float
     speed_dev: np.ndarray
     direction_dev: np.ndarray
+    #: whether the direction varies (direction_std > 0): the program's structure, decided when drawn
+    direction_varies: bool = True
 
     has_current: ClassVar[bool] = True
     name: ClassVar[str] = GaussMarkovCurrent.name
-
-    def run_data(self) -> dict:
-        """The drawn samples: what differs between runs of other seeds (the engine passes them
-        as arguments of the compiled program, so such runs share it; see
-        :class:`shoal.sim.system.RunArgs`)."""
-        return {"speed_dev": self.speed_dev, "direction_dev": self.direction_dev}
-
-    def with_run_data(self, data):
-        """This field with other samples (``None``: the samples' shapes only, for fingerprinting)."""
-        if data is None:  # the seed only chose the samples
-            return dataclasses.replace(
-                self, config=self.config.model_copy(update={"seed": 0}), speed_dev=np.shape(self.speed_dev),
-                direction_dev=np.shape(self.direction_dev),
-            )
-        return dataclasses.replace(self, speed_dev=data["speed_dev"], direction_dev=data["direction_dev"])
 
     def speed(self, t):
         """The current's horizontal speed (m/s) at ``t`` (s), ``(M,)``: mu + sigma d(t), clipped to the limits."""
@@ -257,8 +250,8 @@ class GaussMarkovField:
     def direction(self, t):
         """The direction it flows towards (rad, clockwise from north) at ``t`` (s), ``(M,)``."""
         c = self.config
-        if c.direction_std == 0:
-            return jnp.full(self.speed_dev.shape[1], math.radians(c.direction))
+        if not self.direction_varies:
+            return jnp.full(self.speed_dev.shape[1], jnp.deg2rad(c.direction))
         dev = interpolate(self.direction_dev, self.rho_direction, self.h, t)
         return jnp.radians(c.direction + c.direction_std * dev)
 

@@ -91,6 +91,8 @@ class PathFrame:
 
 
 def _check_offsets(offsets):
+    if isinstance(offsets, jax.core.Tracer):  # a loop rebuilt from its numbers: checked when it was built
+        return offsets
     arr = np.asarray(offsets, dtype=float)
     if arr.ndim != 2 or arr.shape[1] != 3 or not np.all(np.isfinite(arr)):
         raise ParameterError(
@@ -168,7 +170,7 @@ class _Rigid(Strategy):
 
     @property
     def n_vehicles(self) -> int:
-        return int(np.asarray(self.offsets).shape[0])
+        return int(np.shape(self.offsets)[0])
 
     def init_state(self, eta0):
         """Strategy state carried in the simulation (none for rigid references)."""
@@ -251,7 +253,7 @@ class LeaderFollower(_Rigid):
         return max(self._depth)
 
     def _root_pose(self, t):
-        return VirtualStructure(self.frame, self.offsets).pose(t)
+        return VirtualStructure.pose(self, t)  # the roots' references: the same slots on the same frame
 
     def plan(self, t):
         """The time-only part of the references: the virtual structure's jets at ``t``."""

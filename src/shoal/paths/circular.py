@@ -40,9 +40,9 @@ class Circle(Path):
         Closed form of atan2(v_y, v_x); formations turn their offsets with it.
         """
         t = as_time(t)
-        if self.omega == 0:
-            return 0 * t
-        return -(self.omega * t + self.phase) + (jnp.pi if self.omega < 0 else 0.0)
+        omega = jnp.asarray(self.omega, dtype=t.dtype)  # a number of the run's data: no Python branch on it
+        turning = -(omega * t + self.phase) + jnp.where(omega < 0, jnp.pi, 0.0)
+        return jnp.where(omega == 0, 0 * t, turning)
 
     def position(self, t):
         """(x, y, z) in m at time ``t`` (s)."""

@@ -37,6 +37,9 @@ class Lawnmower(Path):
     name: ClassVar[str] = "lawnmower"
     type: Literal["lawnmower"] = Field("lawnmower", description="path type")
     origin: fixed(Finite, 2) = Field((0.0, 0.0), description="(x_0, y_0), the corner where the first leg starts, m")
+    #: The number of legs (floor(width / spacing) + 1) is the program's structure: width and spacing
+    #: are kept static (shoal.pytree), so a sweep over them compiles once per value.
+    __static_fields__: ClassVar[tuple] = ("width", "spacing")
     length: Positive = Field(100.0, description="leg length, m")
     width: Positive = Field(100.0, description="extent across the legs, m (>= spacing)")
     spacing: Positive = Field(
@@ -85,7 +88,7 @@ class Lawnmower(Path):
         on_leg = (sigma <= length) | (k == self.n_legs - 1)
         a = jnp.where(on_leg, a_start + d * sigma, length - a_start + d * r * jnp.sin(phi))
         c = k * self.spacing + jnp.where(on_leg, 0.0, r * (1 - jnp.cos(phi)))
-        cos_h, sin_h = math.cos(self.heading), math.sin(self.heading)
+        cos_h, sin_h = jnp.cos(self.heading), jnp.sin(self.heading)
         x = self.origin[0] + a * cos_h - c * sin_h
         y = self.origin[1] + a * sin_h + c * cos_h
         return jnp.stack([x, y, self.depth + 0 * t])

@@ -74,11 +74,12 @@ class Noisy(Sensor):
     def eta_std(self):
         """``(6,)`` standard deviations of the pose noise (m, m, m, rad, rad, rad)."""
         s = self
-        return np.array([s.position_std, s.position_std, s.depth_std, s.attitude_std, s.attitude_std, s.heading_std])
+        values = [s.position_std, s.position_std, s.depth_std, s.attitude_std, s.attitude_std, s.heading_std]
+        return jnp.stack([jnp.asarray(v, dtype=float) for v in values])
 
     def nu_std(self):
         """``(6,)`` standard deviations of the velocity noise (m/s x3, rad/s x3)."""
-        return np.array([self.velocity_std] * 3 + [self.angular_rate_std] * 3)
+        return jnp.stack([jnp.asarray(v, dtype=float) for v in [self.velocity_std] * 3 + [self.angular_rate_std] * 3])
 
     def bind(self, model, n):
         """The run's sensor. The seed is not part of it: it enters the run through the initial

@@ -34,7 +34,7 @@ from pydantic import Field, field_validator, model_validator
 from shoal.config import Config, Positive
 from shoal.errors import DivergenceError, unknown_message
 from shoal.sim import fence
-from shoal.sim.solvers import SOLVERS, Carry, Solver, apply_initial_update, chunk_logs
+from shoal.sim.solvers import SOLVERS, Carry, Solver, apply_initial_update, bind, chunk_logs
 
 jax.config.update("jax_enable_x64", True)
 # Equinox (under diffrax) reports its runtime checks through a host callback by default, and a
@@ -164,6 +164,7 @@ def solve(system, x0, args, settings: SolverSettings, t0: float = 0.0) -> RawSol
     Nothing is raised: inspect ``code`` (0 = success). ``jax.vmap(lambda a: solve(system,
     x0, a, settings))(batch_of_params)`` runs a batch of plants.
     """
+    system, args = bind(system, args)  # a loop's numbers come in args: this call's system is made of them
     solver, m, n_chunks, advance, x0 = _plan(system, x0, settings, t0)
     carry0 = solver.init(system, x0, settings)
 
@@ -322,9 +323,11 @@ def simulate(
     remedy) if the run diverges or the solver gives up; a ``KeyboardInterrupt`` between
     chunks propagates with nothing half-done.
     """
-    solver, m, n_chunks, advance, x0 = _plan(system, x0, settings, t0)
+    live = bind(system, args)[0]  # the system made of args' numbers (a loop passes itself as args)
+    solver, m, n_chunks, advance, x0 = _plan(live, x0, settings, t0)
     start = _time.perf_counter()
-    carry = jax.jit(lambda x: solver.init(system, x, settings))(x0)  # one program, not op by op
+    # one program, not op by op; the numbers are its arguments, so another gain compiles nothing new
+    carry = jax.jit(lambda x, a: solver.init(bind(live, a)[0], x, settings))(x0, args)
 
     k0 = jnp.asarray(0, dtype=jnp.int64)
     n = _n_vehicles(x0)
@@ -340,7 +343,7 @@ def simulate(
         else:
             step = jax.jit(advance, in_shardings=(carry_s, k0_s, args_s), out_shardings=(carry_s, xs_s))
             step = step.lower(carry, k0, args).compile()
-        return step, jax.jit(lambda c: _finish(system, solver, c)).lower(carry).compile()
+        return step, jax.jit(lambda c, a: _finish(bind(live, a)[0], solver, c)).lower(carry, args).compile()
 
     step, verdict = _interruptible(compile_all, poll=None if progress is None else lambda: progress(0.0))
     compile_time = _time.perf_counter() - start
@@ -354,10 +357,10 @@ def simulate(
             progress(1.0 if stopped else (c + 1) / n_chunks)
         if stopped:
             break
-    code, vehicle = (int(v) for v in verdict(carry))
+    code, vehicle = (int(v) for v in verdict(carry, args))
     wall = _time.perf_counter() - start
     if code != 0:
-        raise DivergenceError(_divergence_message(system, solver, settings, carry, code, int(vehicle), names, t0))
+        raise DivergenceError(_divergence_message(live, solver, settings, carry, code, int(vehicle), names, t0))
     xs = jax.tree_util.tree_map(
         lambda a0, *chunks: np.concatenate([np.asarray(a0)[None], *(np.asarray(ch) for ch in chunks)])[
             : settings.n_logs + 1

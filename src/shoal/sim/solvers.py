@@ -19,6 +19,7 @@ time-only part, or ``None``), ``monitor(x)`` (largest entry must stay <= 1 and f
 
 from __future__ import annotations
 
+import functools
 import math
 from abc import ABC, abstractmethod
 from typing import ClassVar, NamedTuple
@@ -50,6 +51,16 @@ class Carry(NamedTuple):
     rejected: jax.Array
     dt: jax.Array
     culprit: jax.Array | None = None
+
+
+def bind(system, args):
+    """``(system, args)`` as a step sees them: a system that takes its numbers as data (it has
+    ``bind(args)``, as :class:`shoal.sim.system.ClosedLoop` has) rebuilt from ``args``, which
+    then holds every number it uses (``args`` becomes ``None``); any other system as it is."""
+    of = getattr(system, "bind", None)
+    if of is None:
+        return system, args
+    return of(args), None
 
 
 def _healthy(system, x):
@@ -162,11 +173,13 @@ class RK4(Solver):
 
     def make_advance(self, system, settings, t0, m):
         dt, k, n = settings.dt, settings.log_every, settings.n_steps
-        inputs = getattr(system, "inputs", None)
-        every, update = _discrete(system)
-        constrains = bool(getattr(system, "constrains", False))
+        template = system
 
         def advance(carry, k0, args):
+            system, args = bind(template, args)  # the system whose numbers are this call's arguments
+            inputs = getattr(system, "inputs", None)
+            every, update = _discrete(system)
+            constrains = bool(getattr(system, "constrains", False))
             # Inside the loop the state is one (entries, vehicles) array (see _FlatState).
             flat = _FlatState(carry.x)
             per_vehicle = _vehicle_health(system, flat, carry.x)
@@ -223,6 +236,9 @@ class RK4(Solver):
 
                 bad0 = jnp.full((flat.n,), -1, dtype=jnp.int64)
 
+            # Checkpointed: differentiated, the backward pass keeps one state per log interval and
+            # recomputes the interval's steps, so its memory grows with the log, not with the steps.
+            @functools.partial(jax.checkpoint, prevent_cse=False)
             def interval(c, j):
                 c = jax.lax.fori_loop(0, k, lambda ii, cc: step(j * k + ii, cc), c)
                 return c, c[0]
@@ -288,8 +304,10 @@ class DiffraxSolver(Solver):
         ts = jnp.asarray(settings.log_times(t0))
         padded = jnp.concatenate([ts, jnp.full((m,), ts[-1])])  # the last chunk may run short
         method = getattr(diffrax, self.method)()
+        template = system
 
         def advance(carry, k0, args):
+            system, args = bind(template, args)  # the system whose numbers are this call's arguments
             seg = jax.lax.dynamic_slice(padded, (k0,), (m + 1,))
             # diffrax integrates the state as one (entries, vehicles) array (see _FlatState):
             # far fewer kernels per step than a dict of small leaves.
@@ -346,13 +364,16 @@ class DiffraxSolver(Solver):
         """
         import diffrax
 
-        every, update = _discrete(system)
+        every, _ = _discrete(system)
         dt, n, k = settings.dt, settings.n_steps, settings.log_every
         h = math.gcd(every, k)
         q = k // h  # sub-intervals per log interval
         method = getattr(diffrax, self.method)()
+        template = system
 
         def advance(carry, k0, args):
+            system, args = bind(template, args)  # the system whose numbers are this call's arguments
+            _, update = _discrete(system)
             flat = _FlatState(carry.x)
             term, controller = self._term(system, settings, flat)
 

@@ -50,7 +50,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from shoal import kinematics
+from shoal import kinematics, pytree
 from shoal.actuators.ideal import Ideal
 from shoal.columns import concat_columns
 from shoal.errors import ParameterError
@@ -122,24 +122,9 @@ def whole_steps(key: str, value: float, dt: float) -> int:
     return steps
 
 
-@jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
-class RunArgs:
-    """What :meth:`ClosedLoop.vector_field` takes as its ``params`` when a part of the loop draws
-    something per run (the Gauss-Markov current's samples): the model's parameters and that
-    part's data, both arguments of the compiled program, so runs that differ only in them (a
-    Monte Carlo over current seeds) share one program and batch under ``jax.vmap``.
-    :attr:`ClosedLoop.args` gives it; the model's parameter pytree alone is still accepted (the
-    data the loop was built with are then constants of the program: the same numbers).
-    """
-
-    model: object
-    environment: object
-
-
 @dataclasses.dataclass(frozen=True)
 class ClosedLoop:
-    """Plant ``model`` with per-vehicle ``params``, driven by ``controller`` along ``formation``.
+    """A pytree (:mod:`shoal.pytree`): its numbers are leaves. Plant ``model`` with per-vehicle ``params``, driven by ``controller`` along ``formation``.
 
     ``forces``: external forces added to a force demand (collision avoidance);
     ``environment``: where the water's velocity comes from (``None``: still water);
@@ -196,31 +181,32 @@ class ClosedLoop:
             return None
         return math.gcd(*self._steps.values())
 
-    # -- what varies per run without changing the program ------------------------------
+    # -- the loop as data ------------------------------------------------------------------
 
     @property
     def args(self):
-        """The engine's ``args`` for this loop: :class:`RunArgs` when the environment has per-run
-        data (``run_data()``), else the model's parameter pytree."""
-        data = self._run_data()
-        return self.params if data is None else RunArgs(self.params, data)
+        """The engine's ``args`` for this loop: the loop itself, a pytree whose leaves are every
+        number it holds (:mod:`shoal.pytree`), so that the compiled program takes them as
+        arguments: runs that differ only in numbers share it, and ``jax.vmap`` batches them."""
+        return self
 
-    def _run_data(self):
-        of = getattr(self.environment, "run_data", None)
-        return None if of is None else of()
-
-    def with_run_data(self, data):
-        """This loop with the environment's per-run data replaced (``None``: left out, for
-        fingerprinting the program the loop compiles to)."""
-        if self._run_data() is None:
+    def bind(self, args):
+        """The loop the engine integrates for ``args``: ``args`` itself when it is a loop (the same
+        structure with other numbers, or tracers), this loop for ``None``, else this loop with
+        ``args`` as the plant's parameter pytree."""
+        if args is None:
             return self
-        return dataclasses.replace(self, environment=self.environment.with_run_data(data))
+        if isinstance(args, ClosedLoop):
+            return args
+        return self.replace_params(args)
 
-    def _split(self, params):
-        """``(loop, model params)`` for an ``args`` that may be :class:`RunArgs`."""
-        if isinstance(params, RunArgs):
-            return self.with_run_data(params.environment), params.model
-        return self, (self.params if params is None else params)
+    def replace_params(self, params):
+        """This loop with another plant parameter pytree (nothing rebuilt, nothing checked)."""
+        out = object.__new__(type(self))
+        for name, value in vars(self).items():
+            object.__setattr__(out, name, value)
+        object.__setattr__(out, "params", params)
+        return out
 
     # -- the dynamics ------------------------------------------------------------------
 
@@ -355,14 +341,15 @@ class ClosedLoop:
     def vector_field(self, t, x, params=None, inputs=None):
         """``dx/dt`` for the state pytree ``x`` at time ``t`` (s).
 
-        ``params`` (the plant's parameter pytree, default ``self.params``) is an explicit
-        argument so that a batch of plants is one ``jax.vmap``. ``inputs``: :meth:`inputs`
+        ``params``: another loop of the same structure to take the numbers from (the engine's
+        ``args``), or the plant's parameter pytree alone; ``None``: this loop's own. ``inputs``: :meth:`inputs`
         at ``t`` if the caller has it (computed here otherwise).
         """
-        if isinstance(params, RunArgs):
-            loop, params = self._split(params)
-            return loop.vector_field(t, x, params, inputs)
-        params = self.params if params is None else params
+        if params is not None and not isinstance(params, ClosedLoop):
+            return self.replace_params(params).vector_field(t, x, None, inputs)
+        if params is not None:
+            return params.vector_field(t, x, None, inputs)
+        params = self.params
         (ref, formation_dot), eta_dot, nu_current = self._references(t, x, params, inputs)
         out = self._command(t, self.seen(x), ref, params)
         tau, actuators_dot, _ = self._deliver(t, x, out.tau, nu_current)
@@ -487,10 +474,9 @@ class ClosedLoop:
 
     def outputs(self, t, x, params=None):
         """Logged signals at one instant: references, tau and the controller's signals."""
-        if isinstance(params, RunArgs):
-            loop, params = self._split(params)
-            return loop.outputs(t, x, params)
-        params = self.params if params is None else params
+        if params is not None:
+            return self.bind(params).outputs(t, x)
+        params = self.params
         (ref, _), _, nu_current = self._references(t, x, params)
         eta_r, eta_r_dot, _ = ref
         out = self._command(t, self.seen(x), ref, params)
@@ -548,3 +534,6 @@ class ClosedLoop:
         elif state is not None:
             values[self.controller.name] = state
         return {k: values[k] for k in self.variables() if k in values}
+
+
+pytree.register(ClosedLoop)

@@ -1,20 +1,19 @@
 """Batches: runs that share a compiled program, integrated in one ``jax.vmap`` over the engine's ``solve``.
 
 Which runs may share a batch is decided by comparing what was built, not by guessing from
-the sweep's keys. :func:`shape_key` is a structural fingerprint of a run's built closed loop
-(:func:`shoal.scenario.build`) with its ``params`` left out, of its solver settings, and of
-the tree structure, shapes and dtypes of ``params`` and ``x0``. The closed loop's vector field
-takes ``params`` (the model's parameter pytree) as an explicit argument and the state starts
-at ``x0``; everything else it holds (gains, the path, the formation's slots, the kinematics'
-level flag, the divergence bound, the forces, the environment) is baked into the compiled
-program. Two runs with equal keys therefore compute the same function of (``x0``, ``params``),
-and ``jax.vmap`` over those two runs both. The fingerprint walks dataclasses, pydantic models,
-plain objects' attributes, containers, arrays (dtype, shape and a hash of the bytes) and
-numbers (``float.hex``, so -0.0 and 0.0 differ); anything it cannot look inside (a function, a
-C object) is keyed by its identity, so two runs are merged only when every part is known equal.
+the sweep's keys. A built closed loop is a pytree (:mod:`shoal.pytree`): every number it holds
+(gains, the model's parameters, the path, the formation's slots, the current, the noise levels,
+the links' rates, the divergence bound) is a leaf, and everything else (names, flags, counts,
+the structure of each component) is its static part. :func:`shape_key` is that structure, the
+leaves' shapes and dtypes, the same for the initial state ``x0``, and the solver settings'
+fingerprint. The compiled program takes the loop's leaves and ``x0`` as arguments, so two runs
+with equal keys compute the same function of their numbers, whatever keys the sweep varies, and
+``jax.vmap`` over those runs runs them both. A number that decides the program's shape (a sample
+period in steps, the legs of a lawnmower, whether a lag is on) is static, so runs that differ in
+it are compiled apart, never merged.
 
 :func:`run_batch` is what a worker runs: it validates and builds each run again, checks the
-keys once more (a batch whose runs differ is split, never merged), stacks ``x0`` and ``params``,
+keys once more (a batch whose runs differ is split, never merged), stacks ``x0`` and the loops,
 pads the batch to the size the driver chose (the last run repeated, so that every batch of a
 group has one compiled shape), integrates, and returns one row per run: its metrics
 (:func:`shoal.metrics.compute` on the Result :func:`shoal.runner.make_result` builds), or its
@@ -32,6 +31,9 @@ import socket
 import time
 
 import numpy as np
+
+from shoal import pytree
+from shoal.pytree import fingerprint
 
 #: Row columns every sweep table has, before the swept values and the metrics.
 BASE_COLUMNS = (
@@ -55,65 +57,17 @@ FINAL_STATUSES = ("ok", "diverged")
 METRIC_PREFIX = "metric."
 
 
-# -- the fingerprint --------------------------------------------------------------------------------
-
-
-def fingerprint(obj, _memo=None):
-    """A hashable structural fingerprint of ``obj`` (module docstring): equal only if known equal."""
-    import jax
-
-    memo = {} if _memo is None else _memo
-    if obj is None or isinstance(obj, bool | str | bytes):
-        return (type(obj), obj)
-    if isinstance(obj, int):
-        return (int, obj)
-    if isinstance(obj, float):
-        return (float, obj.hex())
-    if isinstance(obj, np.generic):
-        return fingerprint(obj.item(), memo)
-    if isinstance(obj, np.ndarray | jax.Array):
-        a = np.asarray(obj)
-        return ("array", a.dtype.str, a.shape, hashlib.sha1(np.ascontiguousarray(a).tobytes()).hexdigest())
-    key = id(obj)
-    if key in memo:  # a shared (or cyclic) part: fingerprinted once
-        return ("seen", memo[key])
-    memo[key] = len(memo)
-    if isinstance(obj, list | tuple):
-        return (type(obj), tuple(fingerprint(v, memo) for v in obj))
-    if isinstance(obj, dict):
-        return (type(obj), tuple((fingerprint(k, memo), fingerprint(v, memo)) for k, v in obj.items()))
-    if isinstance(obj, type):
-        return ("type", obj)
-    cls = type(obj)
-    if dataclasses.is_dataclass(obj):
-        return (cls, tuple((f.name, fingerprint(getattr(obj, f.name), memo)) for f in dataclasses.fields(obj)))
-    fields = getattr(cls, "model_fields", None)  # a pydantic model
-    if isinstance(fields, dict) and hasattr(obj, "__pydantic_fields_set__"):
-        return (cls, tuple((name, fingerprint(getattr(obj, name), memo)) for name in fields))
-    state = getattr(obj, "__dict__", None)
-    slots = [s for c in cls.__mro__ for s in getattr(c, "__slots__", ())]
-    if (state is not None or slots) and not callable(obj):
-        items = dict(state or {})
-        items.update({s: getattr(obj, s) for s in slots if hasattr(obj, s)})
-        return (cls, tuple((k, fingerprint(v, memo)) for k, v in sorted(items.items())))
-    return ("opaque", cls, id(obj))  # a function, a C object: equal only to itself
-
-
-def _tree_signature(tree):
-    import jax
-
-    leaves, treedef = jax.tree_util.tree_flatten(tree)
-    return (str(treedef), tuple((np.shape(leaf), np.asarray(leaf).dtype.str) for leaf in leaves))
+# -- the structure of a run ------------------------------------------------------------------------
 
 
 def shape_key(built):
-    """The key under which runs share a compiled program (module docstring)."""
-    system = dataclasses.replace(built.system.with_run_data(None), params=None)
+    """The key under which runs share a compiled program (module docstring): the pytree structure
+    of the built closed loop and of its initial state (their static parts and their leaves' shapes
+    and dtypes, :func:`shoal.pytree.structure`), and the solver settings' fingerprint."""
     return (
-        fingerprint(system),
+        pytree.structure(built.system),
+        pytree.structure(built.x0),
         fingerprint(built.settings),
-        _tree_signature(built.system.args),
-        _tree_signature(built.x0),
     )
 
 
@@ -156,7 +110,7 @@ def _programs(rep, key, size: int, x0, params, spread: bool = False):
     start = time.perf_counter()
     sharding = batch_sharding(size) if spread else None
     if sharding is None:
-        run = jax.jit(jax.vmap(lambda x, p: solve(system, x, p, settings))).lower(x0, params).compile()
+        run = jax.jit(jax.vmap(lambda x, p: solve(system, x, p, settings))).lower(x0, params).compile()  # p: a loop
     else:
         run = solve_batch(system, x0, params, settings, compile_only=True)
     xs_shape = jax.eval_shape(jax.vmap(lambda x, p: solve(system, x, p, settings).xs), x0, params)
@@ -170,12 +124,13 @@ def _programs(rep, key, size: int, x0, params, spread: bool = False):
     return run, outputs, compile_time
 
 
-def _stack(trees, size: int):
-    """Stack pytrees along a new leading axis, padded to ``size`` with the last one repeated."""
+def _stack(trees, size: int, dtype=np.float64):
+    """Stack pytrees along a new leading axis, padded to ``size`` with the last one repeated; every
+    leaf cast to ``dtype`` (``None``: each leaf keeps its own, a Python float becoming float64)."""
     import jax
 
     trees = list(trees) + [trees[-1]] * (size - len(trees))
-    return jax.tree_util.tree_map(lambda *leaves: np.stack([np.asarray(v, dtype=np.float64) for v in leaves]), *trees)
+    return jax.tree_util.tree_map(lambda *leaves: np.stack([np.asarray(v, dtype=dtype) for v in leaves]), *trees)
 
 
 def flat_metrics(metrics: dict, prefix: str = METRIC_PREFIX) -> dict:
@@ -252,7 +207,7 @@ def _run_group(key, members, size: int, netcdf: bool, files: dict, poll, spread:
 
     rep = members[0][2]
     x0 = _stack([b.x0 for _, _, b in members], size)
-    params = _stack([b.system.args for _, _, b in members], size)  # model parameters, per-run data
+    params = _stack([b.system for _, _, b in members], size, dtype=None)  # every number of each run's loop
     compile_all = lambda: _programs(rep, key, size, x0, params, spread)
     # Compiling a vmapped adaptive solver takes seconds inside XLA: wait for it where Ctrl-C gets through.
     run, outputs, compile_time = _interruptible(compile_all, poll=poll) if poll is not None else compile_all()

@@ -39,6 +39,7 @@ unconfirmed number in the book before citing it.
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -219,6 +220,8 @@ def matvec_const(A, x):
     by a small matrix is a library call of its own in XLA:CPU. It is :func:`shoal.kinematics.apply`
     on ``A``'s entries, joined by :func:`shoal.columns.stack_last`.
     """
+    if isinstance(A, jax.core.Tracer):  # a matrix of the run's data: the product as it is
+        return jnp.einsum("mk,...k->...m", A, x)
     entries = [[float(a) if a != 0.0 else None for a in row] for row in np.asarray(A, dtype=float)]
     return kinematics.apply(entries, x, stack=stack_last)
 
