@@ -54,6 +54,16 @@ FIXED_ATOL = 1e-12
 #: (scenario, dotted key) -> why the key is null now though the snapshot has a number.
 NEWLY_NULL: dict[tuple[str, str], str] = {}
 
+#: Scenarios whose 30 s metrics a last-bit change of the start moves by metres (module docstring):
+#: for them the refactor's difference is compared with the scenario's own sensitivity instead.
+SENSITIVE = {
+    "paper_realistic": "saturated, noisy transient with a Kalman filter: one ulp of a start moves metres",
+    "paper_realistic_links": "the same, over lossy links: 1e-15 m of a start moves 0.09 m",
+}
+#: The refactor's typical (median over the metrics) relative change may be at most this many
+#: times the typical change one ulp of AUV1's starting x makes in the code as it is now.
+SENSITIVITY_FACTOR = 10.0
+
 
 def _snapshot_tool():
     spec = importlib.util.spec_from_file_location("metrics_snapshot", ROOT / "benchmarks" / "metrics_snapshot.py")
@@ -78,7 +88,7 @@ def test_snapshot_scenarios_are_builtin():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", sorted(BEFORE))
+@pytest.mark.parametrize("name", sorted(set(BEFORE) - set(SENSITIVE)))
 def test_metrics_unchanged(name):
     tool = _snapshot_tool()
     old = BEFORE[name]
@@ -107,3 +117,36 @@ def test_metrics_unchanged(name):
         if key in now["metrics"]:
             problems.append(f"{key}: null -> {now['metrics'][key]!r}")
     assert not problems, f"{name} ({old['solver']}, tolerance rel {rtol:g}, abs {atol:g}):\n" + "\n".join(problems)
+
+
+def _median_relative_change(a: dict, b: dict) -> float:
+    keys = sorted(set(a) & set(b))
+    changes = sorted(abs(b[k] - a[k]) / max(abs(a[k]), 1e-300) for k in keys if a[k] != 0)
+    return changes[len(changes) // 2]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(SENSITIVE))
+def test_sensitive_scenarios_change_no_more_than_one_ulp_of_a_start_does(name):
+    """For a scenario in :data:`SENSITIVE` the before-and-after difference is no larger than the
+    scenario's own spread: one ulp more in AUV1's starting x, run with the code as it is now,
+    moves the metrics by a typical (median) relative amount; the refactor's typical change must
+    be within :data:`SENSITIVITY_FACTOR` of it. The same keys must be numbers, and the same ones null."""
+    import numpy as np
+
+    import shoal
+
+    tool = _snapshot_tool()
+    old = BEFORE[name]
+    now = tool.snapshot(name, old["duration"])
+    assert set(now["metrics"]) == set(old["metrics"]) and now["null_metrics"] == old["null_metrics"]
+    doc = tool.shortened(name, old["duration"]).model_dump(mode="python", exclude_none=True)
+    eta0 = doc["vehicles"][0]["eta0"]
+    eta0[0] = float(np.nextafter(eta0[0], np.inf))
+    ds = shoal.run(shoal.scenario.validate(doc, f"{name}, AUV1 one ulp east"))
+    nudged, _ = tool.flatten(shoal.metrics.compute(ds))
+    nudged = {k: v for k, v in nudged.items() if k in now["metrics"]}
+    refactor = _median_relative_change(old["metrics"], now["metrics"])
+    ulp = _median_relative_change(now["metrics"], nudged)
+    assert ulp > 0, "one ulp of the start changed nothing: the scenario is not sensitive, compare it exactly"
+    assert refactor <= SENSITIVITY_FACTOR * ulp, (refactor, ulp)
