@@ -148,16 +148,38 @@ def test_a_delay_of_too_many_periods_is_refused_before_anything_runs():
         preflight(sc)
 
 
-def test_the_log_estimate_counts_the_links_and_sensors_state():
-    from shoal.scenario.preflight import estimate
+def _measured_log_bytes(sc) -> float:
+    """Bytes per logged sample a real run of ``sc`` holds, counted from its arrays: the logged
+    states, the outputs derived from them and the Result's time series."""
+    from shoal.runner import logged_outputs, make_result
+    from shoal.sim.engine import simulate
 
-    plain = estimate(validate(_doc(), "t"))["floats"]
-    linked = validate(_doc(link={"type": "acoustic", "period": 0.5, "delay": 1.2}), "t")
-    # three broadcasts in flight (16 floats each), one sender slot (15) and the seed per vehicle
-    assert estimate(linked)["floats"] == plain + 3 * 16 + 15 + 1
+    b = build(sc)
+    traj = simulate(b.system, b.x0, b.system.args, b.settings, names=b.names)
+    outputs = logged_outputs(b.system, traj.t, traj.x)
+    ds = make_result(sc, b, traj.x, outputs, solver=traj.solver, steps=traj.steps, rejected=traj.rejected,
+                     wall_time_s=0.0, compile_time_s=0.0)
+    series = [v.values for v in ds.data_vars.values() if "time" in v.dims]
+    arrays = [*jax.tree_util.tree_leaves(traj.x), *jax.tree_util.tree_leaves(outputs), *series]
+    return sum(np.asarray(a).nbytes for a in arrays) / ds.sizes["time"]
+
+
+def test_the_log_estimate_counts_the_links_and_sensors_state():
+    import math
+
+    from shoal.scenario.preflight import estimate, sample_sizes
+
+    plain = validate(_doc(duration=1.0), "t")
+    linked = validate(_doc(link={"type": "acoustic", "period": 0.5, "delay": 1.2}, duration=1.0), "t")
+    for sc in (plain, linked):
+        measured = _measured_log_bytes(sc)
+        assert sample_sizes(sc).sample_bytes == measured
+        assert estimate(sc)["floats"] == math.ceil(measured / (8 * sc.n_vehicles))
+    # the link's ring buffer and last messages are counted once per sample, with the rest of the state
     b = build(linked)
-    leaves = [np.asarray(a) for a in jax.tree_util.tree_leaves(b.x0["links"])]
-    assert sum(a.size for a in leaves) == 3 * (3 * 16 + 15 + 1)  # the state itself: 13 floats and 2 counters per slot
+    link_state = sum(np.asarray(a).nbytes for a in jax.tree_util.tree_leaves(b.x0["links"]))
+    assert link_state > 0
+    assert sample_sizes(linked).state_bytes - sample_sizes(plain).state_bytes == link_state
 
 
 def test_switching_strategies_keeps_links_where_messages_flow_and_drops_them_where_none_do():

@@ -6,21 +6,23 @@ interruption"; the generated inputs and the real-process checks are in test_fuzz
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 import threading
 from pathlib import Path
 from types import SimpleNamespace
 
+import jax
 import numpy as np
 import pytest
 from typer.testing import CliRunner
 
 from shoal import cli, metrics
 from shoal.errors import MESSAGE_LIMIT, DivergenceError, ScenarioError, ShoalError, one_line, short_repr
-from shoal.scenario import builtin_names, load, validate
+from shoal.scenario import build, builtin_names, load, validate
 from shoal.scenario.loader import MAX_SCENARIO_BYTES, parse_toml, read_source
-from shoal.scenario.preflight import FLOATS_PER_VEHICLE_SAMPLE, MAX_STEPS, preflight
+from shoal.scenario.preflight import MAX_STEPS, estimate, preflight
 from shoal.sim.result import make_dataset
 from shoal.sim.system import plant_variables
 
@@ -200,6 +202,30 @@ def _fake(n=3, **sim):
     return SimpleNamespace(simulation=SimpleNamespace(**defaults), n_vehicles=n)
 
 
+def _real(n=3, **simulation):
+    """The TINY scenario with ``n`` vehicles: one that passes every check but the one tested
+    (the log check sizes the built closed loop, which a stand-in like :func:`_fake` has not)."""
+    doc = tiny_doc(**simulation)
+    doc["fleet"]["count"] = n
+    return validate(doc)
+
+
+def _measured_log_floats(sc) -> float:
+    """float64 values per vehicle and logged sample a real run of ``sc`` holds, counted from its
+    arrays: the logged states, the outputs derived from them and the Result's time series."""
+    from shoal.runner import logged_outputs, make_result
+    from shoal.sim.engine import simulate
+
+    b = build(sc)
+    traj = simulate(b.system, b.x0, b.system.args, b.settings, names=b.names)
+    outputs = logged_outputs(b.system, traj.t, traj.x)
+    ds = make_result(sc, b, traj.x, outputs, solver=traj.solver, steps=traj.steps, rejected=traj.rejected,
+                     wall_time_s=0.0, compile_time_s=0.0)
+    series = [v.values for v in ds.data_vars.values() if "time" in v.dims]
+    arrays = [*jax.tree_util.tree_leaves(traj.x), *jax.tree_util.tree_leaves(outputs), *series]
+    return sum(np.asarray(a).nbytes for a in arrays) / (ds.sizes["time"] * sc.n_vehicles * 8)
+
+
 def test_preflight_accepts_every_builtin():
     for name in builtin_names():
         preflight(load(name))
@@ -216,25 +242,56 @@ def test_preflight_refuses_too_many_steps_with_the_numbers():
     with pytest.raises(ScenarioError) as info:
         preflight(_fake(duration=1e8, dt=0.01))
     assert "1e+10 steps" in str(info.value) and f"{MAX_STEPS:.0e}" in str(info.value)
-    preflight(_fake(duration=1e6, dt=0.01), memory_budget=1 << 50)  # 1e8 steps: allowed
+    preflight(_real(duration=1e6, dt=0.01), memory_budget=1 << 50)  # 1e8 steps: allowed
 
 
 def test_preflight_refuses_a_log_beyond_the_memory_budget():
-    sc = _fake(n=1000, duration=1e5, dt=0.01, log_every=1)  # 1e7 samples x 1000 vehicles
+    sc = _real(n=1000, duration=1e5, dt=0.01, log_every=1)  # 1e7 samples x 1000 vehicles
     with pytest.raises(ScenarioError) as info:
         preflight(sc, memory_budget=8 << 30)
     msg = str(info.value)
     assert "simulation.log_every (now 1)" in msg and "duration (now 100000 s)" in msg and "8 GiB" in msg
-    bytes_needed = (1e7 + 2) * 1000 * FLOATS_PER_VEHICLE_SAMPLE * 8
-    preflight(_fake(n=1000, duration=1e5, dt=0.01, log_every=1), memory_budget=int(bytes_needed) + 1)
+    # The floats per vehicle and sample are those a real short run of the same fleet holds.
+    floats = _measured_log_floats(_real(n=3, duration=1.0, dt=0.01, log_every=10))
+    assert estimate(sc)["floats"] == math.ceil(floats) and f"x 1000 vehicles x {math.ceil(floats)} floats" in msg
+    bytes_needed = (1e7 + 2) * 1000 * math.ceil(floats) * 8
+    preflight(sc, memory_budget=int(bytes_needed) + 1)
+    with pytest.raises(ScenarioError, match="memory budget"):
+        preflight(sc, memory_budget=int(bytes_needed) - 1)
+
+
+@pytest.mark.parametrize("name", ["paper_realistic_links", "helix_ring", "bluerov2_helix"])
+def test_the_log_estimate_is_what_a_run_holds(name):
+    """Sensors, a filter, links, a consensus state, thrusters: each counted as a short run logs it."""
+    from shoal.scenario import with_overrides
+
+    sc = with_overrides(load(name), duration=1.0)
+    est = estimate(sc)
+    assert est["floats"] == math.ceil(_measured_log_floats(sc))
+    assert est["log_bytes"] == est["samples"] * sc.n_vehicles * est["floats"] * 8
+
+
+def test_preflight_assembles_the_loop_once_for_its_build(monkeypatch):
+    import importlib
+
+    build_mod = importlib.import_module("shoal.scenario.build")  # the module (shoal.scenario.build is the function)
+    calls = []
+    assemble = build_mod.assemble
+    monkeypatch.setattr(build_mod, "assemble", lambda sc: calls.append(sc) or assemble(sc))
+    sc = _real()
+    preflight(sc)  # as `shoal run` does, before the run builds
+    b = build(sc)
+    assert calls == [sc] and set(b.x0) >= {"eta", "nu", "effort"}
+    build(sc)  # a second build of the same scenario assembles anew (the loop is handed over once)
+    assert len(calls) == 2
 
 
 @pytest.mark.parametrize("key", ["rtol", "atol"])
 def test_preflight_refuses_tolerances_float64_cannot_deliver(key):
     with pytest.raises(ScenarioError, match=rf"simulation\.{key} = 1e-15 is below 1e-13"):
         preflight(_fake(solver="kvaerno5", **{key: 1e-15}))
-    preflight(_fake(solver="rk4", **{key: 1e-15}))  # rk4 has no tolerances
-    preflight(_fake(solver="kvaerno5", **{key: 1e-13}))
+    preflight(_real(solver="rk4", **{key: 1e-15}))  # rk4 has no tolerances
+    preflight(_real(solver="kvaerno5", **{key: 1e-13}))
 
 
 def test_preflight_bounds_the_adaptive_step_budget():

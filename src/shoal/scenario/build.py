@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 
@@ -11,7 +12,7 @@ from shoal.forces.base import FORCES
 from shoal.formation.base import STRATEGIES
 from shoal.formation.strategies import PathFrame, VirtualStructure
 from shoal.kinematics import Kinematics
-from shoal.scenario.preflight import preflight
+from shoal.scenario.preflight import preflight, take_assembled
 from shoal.sim.engine import SolverSettings
 from shoal.sim.system import ClosedLoop, stays_level
 from shoal.vehicles.base import MODELS
@@ -83,13 +84,36 @@ def _bind_links(scenario, formation, n):
     return link.bind(formation.message_senders(), n)
 
 
-def build(scenario) -> Built:
-    """Build the closed loop, the initial state and the solver settings of ``scenario``.
+@dataclasses.dataclass(frozen=True)
+class Assembled:
+    """A scenario's closed loop and what its initial state is made of, before that state is made.
 
-    :func:`shoal.scenario.preflight.preflight` first refuses, with the numbers and the key to
-    change, a run the engine cannot hold (too many steps, a log beyond the memory).
+    :func:`shoal.scenario.preflight.preflight` sizes the log on it (shapes only, nothing
+    allocated: a sampled link's buffers may be the largest part of one state) and :func:`build`
+    then makes the state from it, so one ``shoal run`` assembles its loop once.
     """
-    preflight(scenario)
+
+    system: ClosedLoop
+    eta0: np.ndarray  # (N, 6) pose at t = 0 in {I} (m, rad)
+    nu0: np.ndarray  # (N, 6) body velocity at t = 0 (m/s, rad/s)
+    controller_state: object  # the controller's state at t = 0 (the adaptive law's alpha_hat), or None
+    seeds: dict  # {"sensing": int, "links": int}
+    formation: object  # the bound formation strategy (its pairs for the metrics)
+
+    def initial_state(self) -> dict:
+        """The state pytree at t = 0 (:meth:`ClosedLoop.initial_state`), made anew (traceable by
+        :func:`jax.eval_shape` where every component's ``init_state`` is)."""
+        return self.system.initial_state(self.eta0, self.nu0, self.controller_state, self.seeds)
+
+    @functools.cached_property
+    def x0(self) -> dict:
+        """The state pytree at t = 0, made once (the one :func:`build` returns)."""
+        return self.initial_state()
+
+
+def assemble(scenario) -> Assembled:
+    """The closed loop of ``scenario`` with its initial state's parts, unchecked: :func:`build`
+    runs :func:`shoal.scenario.preflight.preflight` first, which calls this."""
     model = MODELS[scenario.model.name].from_config(scenario.model)
     params = model.stack_params(scenario.vehicle_model_configs())
     controller = CONTROLLERS[scenario.controller.name].from_config(scenario.controller, model)
@@ -112,14 +136,26 @@ def build(scenario) -> Built:
         dt=scenario.simulation.dt,
     )
     seeds = {"sensing": getattr(scenario.sensing, "seed", 0), "links": getattr(scenario.communication, "seed", 0)}
-    x0 = system.initial_state(eta0, nu0, controller.init_state(params, n, scenario.vehicle_initial()), seeds)
+    controller_state = controller.init_state(params, n, scenario.vehicle_initial())
+    return Assembled(system, eta0, nu0, controller_state, seeds, formation)
+
+
+def build(scenario) -> Built:
+    """Build the closed loop, the initial state and the solver settings of ``scenario``.
+
+    :func:`shoal.scenario.preflight.preflight` first refuses, with the numbers and the key to
+    change, a run the engine cannot hold (too many steps, a log beyond the memory); the loop it
+    assembled to size the log is the one built here (:func:`shoal.scenario.preflight.take_assembled`).
+    """
+    preflight(scenario)
+    a = take_assembled(scenario)
     return Built(
-        system=system,
-        x0=x0,
+        system=a.system,
+        x0=a.x0,
         settings=scenario.simulation,
         names=tuple(scenario.vehicle_names),
-        pairs=metric_pairs(scenario, formation),
+        pairs=metric_pairs(scenario, a.formation),
     )
 
 
-__all__ = ["Built", "bind_environment", "build", "build_formation", "metric_pairs"]
+__all__ = ["Assembled", "Built", "assemble", "bind_environment", "build", "build_formation", "metric_pairs"]

@@ -4,17 +4,37 @@ The schema checks each value alone; :func:`preflight` checks what they add up to
 of steps, the size of the log in memory and tolerances float64 can deliver. Each refusal is one
 :class:`~shoal.errors.ScenarioError` line with the numbers and the key to change.
 
-The log estimate counts :data:`FLOATS_PER_VEHICLE_SAMPLE` float64 values per vehicle and logged
-sample: the logged state (pose, velocity, estimates, effort and a strategy's own state) and the
-derived signals (forces, references, sliding variable, Lyapunov function) come to about 50 for
-the 4-DOF model with the largest regressor; 64 leaves room for the copies made on the way to
-the file.
+The log estimate asks the assembled closed loop (:func:`shoal.scenario.build.assemble`) how
+large one logged sample is, with :func:`jax.eval_shape` (shapes and dtypes only: nothing is
+compiled or computed, and the initial state is not made where every component's ``init_state``
+can be traced; where one cannot, the state is made once and kept for the build), so whatever a
+model, controller, sensor or link adds to the state or to the logged signals is counted as the
+engine will hold it (:class:`SampleSizes`, bytes per logged instant for the whole fleet):
+
+* one state of the fleet, every leaf of the initial state as the engine logs it (float64):
+  pose, velocity, effort, the controller's, formation's and actuators' states, and the sampled
+  sensors' and links' discrete state (held measurements, a filter's estimate and covariance,
+  messages in flight);
+* one sample of :meth:`~shoal.sim.system.ClosedLoop.outputs`, the signals derived from it
+  (forces, references, sliding variable, Lyapunov function, what the sensors and links log);
+* one sample of the Result's variables (:meth:`~shoal.sim.system.ClosedLoop.logged`), the copy
+  made on the way to the file.
+
+The log then holds ``samples x vehicles x floats`` float64 values (:func:`estimate`).
+:func:`preflight` assembles the loop only after every check that needs none has passed (so a
+refusal it can make from the scenario alone costs no build, and a build's own one-line
+:class:`~shoal.errors.ParameterError`, such as a period that is not a whole number of steps,
+comes from here when it is reached), and keeps it for :func:`shoal.scenario.build.build` of the
+same scenario object (:func:`take_assembled`), so a checked run assembles it once.
 """
 
 from __future__ import annotations
 
+import collections
+import dataclasses
 import math
 import os
+import threading
 
 from shoal.errors import ScenarioError
 
@@ -25,8 +45,6 @@ MAX_ADAPTIVE_STEPS = 10**8
 #: Tightest rtol / atol accepted: float64 has about 16 digits, and an adaptive solver asked for
 #: more than about 13 of them shrinks its steps without end.
 MIN_TOLERANCE = 1e-13
-#: Conservative number of float64 values logged per vehicle per sample (module docstring).
-FLOATS_PER_VEHICLE_SAMPLE = 64
 #: Memory budget for the log when the machine's memory cannot be read (bytes).
 FALLBACK_BUDGET_BYTES = 8 << 30
 #: Most vehicle pairs ``formation.pairs = "all"`` may name.
@@ -61,49 +79,171 @@ def messages_in_flight(scenario) -> int:
     return math.floor(getattr(link, "delay", 0.0) / link.message_period + 1e-9) + 1
 
 
-def discrete_floats_per_vehicle(scenario) -> int:
-    """float64 values per vehicle of the sampled sensors' and links' state, logged with the rest."""
-    floats = 0
-    sensing = getattr(scenario, "sensing", None)
-    if sensing is not None and sensing.period is not None:
-        floats += 13 + (30 if getattr(sensing, "filter", "none") == "kalman" else 0)  # + 1: the seed
-    depth = messages_in_flight(scenario)
-    if depth:
-        f = scenario.formation
-        senders = 1
-        if hasattr(f, "edges"):  # consensus: each vehicle listens to its graph neighbours
-            degree = [0] * scenario.n_vehicles
-            for i, j in f.edges(scenario.n_vehicles):
-                degree[i] += 1
-                degree[j] += 1
-            senders = max(degree)
-        floats += 16 * depth + 15 * senders + 1  # + 1: the seed
-    return floats
+@dataclasses.dataclass(frozen=True)
+class SampleSizes:
+    """Bytes of one logged sample of a scenario's whole fleet (module docstring), from
+    :func:`jax.eval_shape` of its assembled closed loop."""
+
+    state_bytes: int  # one state pytree, every leaf as float64 (the engine's log of the trajectory)
+    output_bytes: int  # one sample of ClosedLoop.outputs (the signals derived from that state)
+    result_bytes: int  # one sample of the Result's variables, ClosedLoop.logged (their copy for the file)
+
+    @property
+    def sample_bytes(self) -> int:
+        """Bytes the log holds per logged instant: the three together."""
+        return self.state_bytes + self.output_bytes + self.result_bytes
 
 
-def estimate(scenario) -> dict:
-    """Steps, logged samples and log bytes of ``scenario`` (floats, so nothing overflows)."""
+def _tree_bytes(tree) -> int:
+    """Bytes of every leaf of ``tree`` (arrays or :class:`jax.ShapeDtypeStruct`)."""
+    import jax
+
+    return sum(math.prod(leaf.shape) * leaf.dtype.itemsize for leaf in jax.tree_util.tree_leaves(tree))
+
+
+def sizes_of(system, x0) -> SampleSizes:
+    """:class:`SampleSizes` of closed loop ``system`` started from ``x0`` (a state pytree, or
+    :class:`jax.ShapeDtypeStruct` leaves of one), by :func:`jax.eval_shape`: no compile, no FLOPs.
+
+    Remembered by structure (:func:`shoal.pytree.structure` of the loop and of the state: what
+    decides the compiled program, hence every logged shape), so a sweep traces each group once.
+    """
+    import jax
+    import jax.numpy as jnp
+
+    from shoal import pytree
+
+    # the engine logs every state leaf in float64 (shoal.sim.engine), whatever its dtype here
+    state = jax.eval_shape(lambda x: jax.tree_util.tree_map(lambda a: jnp.asarray(a, dtype=jnp.float64), x), x0)
+    key = (pytree.structure(system), pytree.structure(state))
+    with _LOCK:
+        known = _BY_STRUCTURE.get(key)
+    if known is not None:
+        return known
+    t = jax.ShapeDtypeStruct((), jnp.float64)
+    outputs = jax.eval_shape(lambda s, t, x: s.outputs(t, x), system, t, state)
+    sizes = SampleSizes(
+        state_bytes=_tree_bytes(state),
+        output_bytes=_tree_bytes(outputs),
+        result_bytes=_tree_bytes(system.logged(state, outputs)),
+    )
+    with _LOCK:
+        _BY_STRUCTURE[key] = sizes
+        while len(_BY_STRUCTURE) > _SIZES_KEPT:
+            _BY_STRUCTURE.popitem(last=False)
+    return sizes
+
+
+#: Sizes of the scenarios sized lately, and the loops assembled for them until built, by the
+#: scenario object's id (each entry holds its scenario, so that the id is not reused); sizes by
+#: the loop's and the state's structure (:func:`sizes_of`).
+_SIZES: collections.OrderedDict = collections.OrderedDict()
+_BY_STRUCTURE: collections.OrderedDict = collections.OrderedDict()
+_ASSEMBLED: collections.OrderedDict = collections.OrderedDict()
+_SIZES_KEPT, _ASSEMBLED_KEPT = 256, 4
+_LOCK = threading.Lock()
+
+
+def _remember(cache, limit, scenario, value) -> None:
+    with _LOCK:
+        cache[id(scenario)] = (scenario, value)
+        cache.move_to_end(id(scenario))
+        while len(cache) > limit:
+            cache.popitem(last=False)
+
+
+def _recall(cache, scenario, *, take: bool = False):
+    with _LOCK:
+        entry = cache.get(id(scenario))
+        if entry is None or entry[0] is not scenario:
+            return None
+        if take:
+            del cache[id(scenario)]
+        else:
+            cache.move_to_end(id(scenario))
+        return entry[1]
+
+
+def take_assembled(scenario):
+    """The loop :func:`preflight` assembled for ``scenario`` (this very object), handed over
+    once, or a new one (:func:`shoal.scenario.build.assemble`)."""
+    assembled = _recall(_ASSEMBLED, scenario, take=True)
+    if assembled is None:
+        from shoal.scenario.build import assemble
+
+        assembled = assemble(scenario)
+    return assembled
+
+
+def _initial_shapes(assembled):
+    """The shapes of ``assembled``'s initial state, without making it (a sampled link's buffers
+    may be the largest part of it), or, where a component's ``init_state`` reads its arguments'
+    values (it cannot be traced), the state itself, kept for the build (``assembled.x0``)."""
+    import jax
+
+    try:
+        return jax.eval_shape(assembled.initial_state)
+    except jax.errors.JAXTypeError:
+        return assembled.x0
+
+
+def sample_sizes(scenario, built=None) -> SampleSizes:
+    """:class:`SampleSizes` of ``scenario``: of ``built`` (a :class:`~shoal.scenario.build.Built`
+    or :class:`~shoal.scenario.build.Assembled` of it) where given, else of the loop assembled
+    for it, kept for its :func:`~shoal.scenario.build.build`; remembered per scenario object."""
+    from shoal.scenario.build import Assembled, assemble
+
+    if built is None:
+        sizes = _recall(_SIZES, scenario)
+        if sizes is not None:
+            return sizes
+        built = assemble(scenario)
+        _remember(_ASSEMBLED, _ASSEMBLED_KEPT, scenario, built)
+    x0 = built.x0 if not isinstance(built, Assembled) else _initial_shapes(built)
+    sizes = sizes_of(built.system, x0)
+    _remember(_SIZES, _SIZES_KEPT, scenario, sizes)
+    return sizes
+
+
+def _counts(scenario) -> tuple[float, float]:
+    """(steps, logged samples) of ``scenario``, as floats so that nothing overflows."""
     sim = scenario.simulation
     steps = sim.duration / sim.dt  # inf for a subnormal dt: refused, never converted to int
     samples = steps / sim.log_every + 2 if math.isfinite(steps) else math.inf
-    floats = FLOATS_PER_VEHICLE_SAMPLE + discrete_floats_per_vehicle(scenario)
-    log_bytes = samples * scenario.n_vehicles * floats * 8
+    return steps, samples
+
+
+def estimate(scenario, built=None) -> dict:
+    """Steps, logged samples and log size of ``scenario`` (floats, so nothing overflows).
+
+    ``steps``: duration / dt; ``samples``: steps / log_every + 2 (t = 0 and the last, partial,
+    interval); ``floats``: float64 values per vehicle and sample, :meth:`SampleSizes.sample_bytes`
+    / (8 x vehicles) rounded up; ``log_bytes``: samples x vehicles x floats x 8 bytes. Assembles
+    the loop (or takes ``built``, :func:`sample_sizes`), so call it only for a scenario whose step
+    count is finite and bounded (:func:`preflight` checks that first).
+    """
+    steps, samples = _counts(scenario)
+    n = scenario.n_vehicles
+    floats = math.ceil(sample_sizes(scenario, built).sample_bytes / (8 * n))
+    log_bytes = samples * n * floats * 8
     return {"steps": steps, "samples": samples, "log_bytes": log_bytes, "floats": floats}
 
 
-def preflight(scenario, *, memory_budget: int | None = None) -> None:
+def preflight(scenario, *, memory_budget: int | None = None, built=None) -> None:
     """Raise :class:`ScenarioError` if ``scenario`` asks for more than the engine can do.
 
-    Uses only ``scenario.simulation.{duration, dt, log_every, solver, rtol, atol, max_steps}``,
-    ``scenario.n_vehicles`` and, where present, ``formation.pairs``, the vehicle names and the
-    sampled sensors' and links' state (:func:`discrete_floats_per_vehicle`, the messages in flight),
-    and, for a fixed-step solver, the actuators', controller's and model's known linear modes
-    against its stability region (:func:`shoal.sim.stability.check`).
+    Checks, in this order, ``scenario.simulation.{duration, dt, log_every, solver, rtol, atol,
+    max_steps}``, ``scenario.n_vehicles``, the messages a sampled link keeps in flight and, where
+    present, ``formation.pairs`` and the vehicle names; for a fixed-step solver, the actuators',
+    controller's and model's known linear modes against its stability region
+    (:func:`shoal.sim.stability.check`); last, the log's size in memory (:func:`estimate`),
+    the only check that needs the closed loop: that of ``built`` (a
+    :class:`~shoal.scenario.build.Built` or :class:`~shoal.scenario.build.Assembled` of
+    ``scenario``) where given, else one assembled here and kept for the scenario's build.
     ``memory_budget`` (bytes) defaults to :func:`memory_budget_bytes`.
     """
     sim = scenario.simulation
-    est = estimate(scenario)
-    steps = est["steps"]
+    steps, _ = _counts(scenario)
     if not math.isfinite(steps) or steps > MAX_STEPS:
         count = "more steps than float64 can count" if not math.isfinite(steps) else f"{steps:.3g} steps"
         raise ScenarioError(
@@ -117,14 +257,6 @@ def preflight(scenario, *, memory_budget: int | None = None) -> None:
             f"communication.delay = {link.delay:g} s is {in_flight - 1} periods of {link.message_period:g} s: more "
             f"than the {MAX_MESSAGES_IN_FLIGHT} messages per sender Shoal keeps in flight; shorten "
             "communication.delay or lengthen communication.period"
-        )
-    budget = memory_budget_bytes() if memory_budget is None else memory_budget
-    if est["log_bytes"] > budget:
-        raise ScenarioError(
-            f"simulation: the log would hold {est['samples']:.3g} samples x {scenario.n_vehicles} vehicles x "
-            f"{est['floats']} floats = {_size(est['log_bytes'])}, more than the {_size(budget)} "
-            f"memory budget; raise simulation.log_every (now {sim.log_every}) or shorten simulation.duration "
-            f"(now {sim.duration:g} s)"
         )
     if sim.solver != "rk4":
         for key in ("rtol", "atol"):
@@ -156,3 +288,13 @@ def preflight(scenario, *, memory_budget: int | None = None) -> None:
     from shoal.sim.stability import check as check_stability
 
     check_stability(scenario)
+    est = estimate(scenario, built)
+    budget = memory_budget_bytes() if memory_budget is None else memory_budget
+    if est["log_bytes"] > budget:
+        _recall(_ASSEMBLED, scenario, take=True)  # refused: the loop assembled for it is not kept
+        raise ScenarioError(
+            f"simulation: the log would hold {est['samples']:.3g} samples x {scenario.n_vehicles} vehicles x "
+            f"{est['floats']} floats = {_size(est['log_bytes'])}, more than the {_size(budget)} "
+            f"memory budget; raise simulation.log_every (now {sim.log_every}) or shorten simulation.duration "
+            f"(now {sim.duration:g} s)"
+        )
