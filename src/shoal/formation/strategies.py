@@ -350,7 +350,7 @@ class Consensus(_Rigid):
 
     def init_state(self, eta0):
         """The reference positions r_i start at the vehicles' initial positions."""
-        return jnp.asarray(np.asarray(eta0)[:, :3], dtype=jnp.float64)
+        return jnp.asarray(eta0, dtype=jnp.float64)[:, :3]  # traceable: the pre-flight check sizes it by eval_shape
 
     def _offsets_world(self, t):
         return to_inertial(jnp.asarray(self.offsets), self.frame.chi(t))
