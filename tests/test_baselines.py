@@ -19,6 +19,7 @@ from shoal import metrics
 from shoal.control import CONTROLLERS, PAPER_K_D, PAPER_LAMBDA, AdaptiveController, AdaptiveGains
 from shoal.control.tracking import inverse_dynamics
 from shoal.errors import ScenarioError
+from shoal.formation.base import StrategyContext
 from shoal.kinematics import Kinematics
 from shoal.runner import run
 from shoal.scenario import load, to_toml, validate
@@ -156,12 +157,12 @@ def test_computed_torque_uses_the_plant_it_is_given():
     heavy = jax.tree_util.tree_map(lambda leaf: 1.5 * jnp.asarray(leaf), system.params)
     for params in (system.params, heavy):
         dx = system.vector_field(0.0, x, params)
-        ref = system.formation.references(0.0, x, None, None, system.kin.eta_dot(x["eta"], x["nu"]))[0]
+        ref = system.formation.references(StrategyContext(0.0, x, eta_dot=system.kin.eta_dot(x["eta"], x["nu"])))[0]
         _, nu_r, _ = sliding_reference(x["eta"], x["nu"], ref, to_six(PAPER_LAMBDA, (0, 1, 2, 5)), system.kin)
         s = np.asarray(x["nu"] - nu_r)[:, [0, 1, 2, 5]]
         # d/dt nu_r along the motion, by differentiating nu_r through the state derivative
         def nu_r_of(t, xx):
-            r = system.formation.references(t, xx, None, None, system.kin.eta_dot(xx["eta"], xx["nu"]))[0]
+            r = system.formation.references(StrategyContext(t, xx, eta_dot=system.kin.eta_dot(xx["eta"], xx["nu"])))[0]
             return sliding_reference(xx["eta"], xx["nu"], r, to_six(PAPER_LAMBDA, (0, 1, 2, 5)), system.kin)[1]
 
         _, nu_r_dot = jax.jvp(nu_r_of, (jnp.float64(0.0), x), (jnp.float64(1.0), dx))  # total d/dt

@@ -21,6 +21,7 @@ import pytest
 
 from shoal import metrics
 from shoal.errors import ScenarioError
+from shoal.formation.base import StrategyContext
 from shoal.forces import Avoidance
 from shoal.runner import run
 from shoal.scenario import build, load, validate
@@ -198,7 +199,7 @@ def test_virtual_structure_derivatives_on_a_helix_with_tangent_heading():
     sc = validate(_doc(MISSION_DURATION, 1, _mission_formation("virtual_structure"), fleet=MISSION_FLEET, path=path))
     vs = build(sc).system.formation
     t = np.arange(0.0, 20.0, 0.01)
-    r, rd, rdd = (np.asarray(a) for a in jax.jit(jax.vmap(lambda tt: vs.references(tt, None, None)[0]))(t))
+    r, rd, rdd = (np.asarray(a) for a in jax.jit(jax.vmap(lambda tt: vs.references(StrategyContext(tt, None))[0]))(t))
     _check_derivatives(t, r, rd, rdd)
     # Analytic: the heading turns at chi_dot = -omega; the formation turns rigidly about the
     # helix axis, so vehicle i (cross-track offset c_i, starboard = outward on this clockwise

@@ -21,7 +21,7 @@ It checks what the engine relies on, for the role's abstract base (the ``base`` 
   ``jax.vmap`` and ``jax.jvp``), a model's ``nu_dot`` a finite ``(N, 6)``, a controller's
   ``control`` a :class:`~shoal.control.base.ControlOutput` whose state rate has its state's
   shapes, an environment's ``current`` ``None`` or ``(N, 3)``, a force ``(N, 6)``, a geometry's
-  ``layout(n)`` ``(n, 3)``, a strategy's references three ``(N, 6)``, a sensor's ``seen`` two
+  ``layout(n)`` ``(n, 3)``, a strategy's ``references(ctx)`` three ``(N, 6)``, a sensor's ``seen`` two
   ``(N, 6)``, a sampled link's ``neighbours`` its documented shapes, an actuator set's
   ``deliver`` ``(N, 6)``.
 
@@ -442,6 +442,7 @@ def _check_strategy(c: _Checker, cls, config) -> None:
     import jax.numpy as jnp
     import numpy as np
 
+    from shoal.formation.base import StrategyContext
     from shoal.formation.strategies import PathFrame
     from shoal.paths import PATHS
 
@@ -461,10 +462,8 @@ def _check_strategy(c: _Checker, cls, config) -> None:
     if plan is _FAILED:
         return
     eta_dot = jnp.full((N, 6), 0.1)
-    out = c.call(
-        "references(t, x, accel, plan, eta_dot)",
-        strategy.references, jnp.asarray(1.0), x, lambda ref: jnp.zeros((N, 6)), plan, eta_dot,
-    )
+    ctx = StrategyContext(jnp.asarray(1.0), x, lambda ref: jnp.zeros((N, 6)), plan, eta_dot)
+    out = c.call("references(ctx)", strategy.references, ctx)
     if out is _FAILED:
         return
     try:

@@ -6,7 +6,9 @@
 * A **strategy** (:class:`Strategy`, registry :data:`STRATEGIES`) turns the path, the
   offsets and the simulated state into every vehicle's reference
   ``(eta_r, eta_r_dot, eta_r_ddot)`` (each (N, 6), {I}), split into a time-only
-  ``plan(t)`` and ``references(t, x, accel, plan, eta_dot)``. Its own keys live in a
+  ``plan(t)`` and ``references(ctx)``, ``ctx`` a :class:`StrategyContext` holding all the
+  engine knows at that instant (time, the seen state, the acceleration predictor, the plan, the
+  pose rates, what the links delivered). Its own keys live in a
   :class:`FormationConfig` subclass (``leaders``, ``graph``, ...).
 
 The ``[formation]`` table of a scenario holds the common keys (``strategy``, ``geometry``,
@@ -17,7 +19,8 @@ by side; the schema validates it against the one model for its strategy and geom
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import Annotated, ClassVar, Literal
+from collections.abc import Callable
+from typing import Annotated, Any, ClassVar, Literal, NamedTuple
 
 import numpy as np
 from pydantic import Field
@@ -69,6 +72,33 @@ class FormationConfig(Config):
         return cls.model_validate({k: getattr(self, k) for k in cls.model_fields})
 
 
+class StrategyContext(NamedTuple):
+    """Everything the engine hands a strategy at one instant (:meth:`Strategy.references`).
+
+    One object instead of a growing argument list: a strategy reads the fields it needs, and a
+    field added later (another input of the engine) does not change any strategy's signature.
+    """
+
+    #: Time (s).
+    t: Any
+    #: The state the vehicles see (their estimates; the true state with perfect sensors): a dict
+    #: with ``eta`` (N, 6) and ``nu`` (N, 6), and ``formation`` where the strategy has a state.
+    x: Any
+    #: ``accel(ref) -> eta_ddot`` (N, 6): the fleet's acceleration under references ``ref``, as the
+    #: vehicles' own estimates predict it (for strategies that follow another vehicle's motion).
+    #: ``None`` where the caller has none (the contract check, a strategy evaluated alone).
+    accel: Callable | None = None
+    #: :meth:`Strategy.plan` at ``t`` where the caller has it (the RK4 engine evaluates it for
+    #: all stage times at once), else ``None``.
+    plan: Any = None
+    #: The fleet's ``J(eta) nu`` (N, 6) of ``x`` where the caller has it, else ``None``.
+    eta_dot: Any = None
+    #: What each vehicle last heard from those it listens to
+    #: (:class:`shoal.communication.base.Neighbours`) when the links are not perfect; ``None``
+    #: with perfect links (use ``x``).
+    neighbours: Any = None
+
+
 class Strategy(ABC):
     """A formation strategy at run time (see the module docstring).
 
@@ -92,12 +122,12 @@ class Strategy(ABC):
         """The time-only part of the references at ``t`` (s)."""
 
     @abstractmethod
-    def references(self, t, x, accel, plan=None, eta_dot=None):
-        """``((eta_r, eta_r_dot, eta_r_ddot), state_dot)`` (see the module docstring).
+    def references(self, ctx: StrategyContext):
+        """``((eta_r, eta_r_dot, eta_r_ddot), state_dot)`` at ``ctx.t`` (see the module docstring).
 
-        A strategy with :meth:`message_senders` also takes ``neighbours=``
-        (:class:`shoal.communication.base.Neighbours`) when the links are not perfect: what
-        each vehicle last heard from those it listens to, to be used instead of ``x``.
+        ``state_dot``: the derivative of the strategy's own state (:meth:`init_state`), or
+        ``None``. A strategy with :meth:`message_senders` uses ``ctx.neighbours`` instead of
+        ``ctx.x`` for the vehicles it listens to, when the links are not perfect.
         """
 
     def message_senders(self) -> np.ndarray | None:
@@ -115,4 +145,4 @@ GEOMETRIES = Registry("formation geometry", "shoal.geometries", base=Geometry)
 #: Formation strategies by scenario name (``[formation] strategy``); group ``shoal.strategies``.
 STRATEGIES = Registry("formation strategy", "shoal.strategies", base=Strategy)
 
-__all__ = ["GEOMETRIES", "STRATEGIES", "FormationConfig", "Geometry", "Pair", "Strategy"]
+__all__ = ["GEOMETRIES", "STRATEGIES", "FormationConfig", "Geometry", "Pair", "Strategy", "StrategyContext"]

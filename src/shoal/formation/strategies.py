@@ -206,15 +206,13 @@ class VirtualStructure(_Rigid):
         """The time-only part of the references: ``(eta_r, eta_r_dot, eta_r_ddot)`` at ``t``."""
         return time_jets(self.pose, t)
 
-    def references(self, t, x, accel, plan=None, eta_dot=None):
+    def references(self, ctx):
         """``((eta_r, eta_r_dot, eta_r_ddot), None)``: the pose of :meth:`pose`, differentiated exactly.
 
-        ``plan``: :meth:`plan` at ``t`` if the caller has it already (the RK4 engine
-        evaluates it for all stage times at once). ``eta_dot``: the fleet's ``J(eta) nu``
-        if the caller has it (unused here).
+        Reads ``ctx.plan`` (:meth:`plan` at ``t``) where the caller has it already (the RK4
+        engine evaluates it for all stage times at once); nothing of the state.
         """
-        del x, accel, eta_dot
-        return (self.plan(t) if plan is None else plan), None
+        return (self.plan(ctx.t) if ctx.plan is None else ctx.plan), None
 
     def neighbour_pairs(self):
         """Consecutive vehicles (i, i+1): the pairs the paper's formation constraint (eq 2) names."""
@@ -263,16 +261,17 @@ class LeaderFollower(_Rigid):
         """Each follower listens to its leader (one slot); a root to no one."""
         return np.array([[-1 if lead is None else lead] for lead in self.leaders], dtype=int)
 
-    def references(self, t, x, accel, plan=None, eta_dot=None, neighbours=None):
+    def references(self, ctx):
         """References level by level: roots from the plan, then each follower from its
-        leader's actual pose, velocity and acceleration (``accel(ref)`` gives the fleet's
-        ``eta_ddot`` under a set of references). ``plan``: :meth:`plan` at ``t``, and
-        ``eta_dot``: the fleet's ``J(eta) nu``, where the caller has them.
+        leader's actual pose, velocity and acceleration (``ctx.accel(ref)`` gives the fleet's
+        ``eta_ddot`` under a set of references). ``ctx.plan``: :meth:`plan` at ``t``, and
+        ``ctx.eta_dot``: the fleet's ``J(eta) nu``, where the caller has them.
 
-        With ``neighbours`` (imperfect links, :mod:`shoal.communication`) a follower uses
+        With ``ctx.neighbours`` (imperfect links, :mod:`shoal.communication`) a follower uses
         instead what it last heard from its leader: the pose and pose rate of the message (as
         the link gives them, extrapolated over the message's age or held) and no acceleration;
         all followers then use their messages at once, with no level-by-level pass."""
+        t, x, accel, plan, eta_dot, neighbours = ctx
         plan = self.plan(t) if plan is None else plan
         is_root = jnp.array([lead is None for lead in self.leaders])
         lead = jnp.array([i if lead is None else lead for i, lead in enumerate(self.leaders)])
@@ -369,17 +368,17 @@ class Consensus(_Rigid):
         k = max(len(v) for v in nbrs)
         return np.array([sorted(v) + [-1] * (k - len(v)) for v in nbrs], dtype=int)
 
-    def references(self, t, x, accel, plan=None, eta_dot=None, neighbours=None):
+    def references(self, ctx):
         """References from the consensus state (module docstring).
 
-        ``plan``: :meth:`plan` at ``t``, and ``eta_dot``: the fleet's ``J(eta) nu``, where
-        the caller has them. With ``neighbours`` (imperfect links, :mod:`shoal.communication`)
+        ``ctx.plan``: :meth:`plan` at ``t``, and ``ctx.eta_dot``: the fleet's ``J(eta) nu``, where
+        the caller has them. With ``ctx.neighbours`` (imperfect links, :mod:`shoal.communication`)
         the neighbours' terms use what each vehicle last heard from them:
         ``sum_j a_ij (zeta_i - zeta_j)`` becomes ``sum_j a_ij (zeta_i - zeta_hat_j)``,
         ``zeta_hat_j = p_hat_j - R(chi) o_j`` from the message's position; the vehicle's own
         ``zeta_i`` and the virtual leader stay as they are.
         """
-        del accel
+        t, x, _, plan, eta_dot, neighbours = ctx
         n = self.n_vehicles
         lap = jnp.asarray(graphs.laplacian([list(e) for e in self.edges], n), dtype=jnp.float64)
         b = jnp.zeros(n).at[jnp.array(self.informed)].set(1.0)

@@ -54,6 +54,7 @@ from shoal import kinematics, pytree
 from shoal.actuators.ideal import Ideal
 from shoal.columns import concat_columns
 from shoal.errors import ParameterError
+from shoal.formation.base import StrategyContext
 from shoal.kinematics import PITCH_SINGULARITY_COS
 from shoal.variables import Variable
 
@@ -334,9 +335,8 @@ class ClosedLoop:
             nu_dot = self.model.nu_dot(xs["eta"], xs["nu"], tau, params, nu_current)
             return jax.jvp(self.kin.eta_dot, (xs["eta"], xs["nu"]), (eta_dot, nu_dot))[1]
 
-        nb = self.neighbours(t, x)
-        extra = {} if nb is None else {"neighbours": nb}
-        return self.formation.references(t, xs, accel, plan, eta_dot, **extra), eta_dot, nu_current
+        ctx = StrategyContext(t, xs, accel, plan, eta_dot, self.neighbours(t, x))
+        return self.formation.references(ctx), eta_dot, nu_current
 
     def vector_field(self, t, x, params=None, inputs=None):
         """``dx/dt`` for the state pytree ``x`` at time ``t`` (s).
