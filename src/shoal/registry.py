@@ -141,12 +141,15 @@ class Registry:
         group: the entry-point group third-party packages register under.
         base: the abstract class every component of the role derives from (checked on
             registration), or ``None``.
+        default: the name a scenario gets when its table leaves the component out (declared
+            here, beside the role, so that the scenario schema names no component itself).
     """
 
-    def __init__(self, role: str, group: str, base: type | None = None):
+    def __init__(self, role: str, group: str, base: type | None = None, default: str | None = None):
         self.role = role
         self.group = group
         self.base = base
+        self.default = default
         self._items: dict[str, type] = {}
         self._entry_points: dict | None = None  # name -> EntryPoint, read once from the metadata
         self._broken: dict[str, str] = {}  # name -> the one-line error of a plugin that cannot be used

@@ -67,6 +67,6 @@ class Actuator(Config):
 
 
 #: Actuator sets by scenario name (``[actuators] type``); entry-point group ``shoal.actuators``.
-ACTUATORS = Registry("actuator set", "shoal.actuators", base=Actuator)
+ACTUATORS = Registry("actuator set", "shoal.actuators", base=Actuator, default="ideal")
 
 __all__ = ["ACTUATORS", "Actuator"]

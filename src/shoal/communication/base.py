@@ -68,6 +68,6 @@ class Link(Config):
 
 
 #: Link models by scenario name (``[communication] type``); entry-point group ``shoal.links``.
-LINKS = Registry("link model", "shoal.links", base=Link)
+LINKS = Registry("link model", "shoal.links", base=Link, default="perfect")
 
 __all__ = ["LINKS", "Link", "Neighbours"]

@@ -101,6 +101,6 @@ class Controller(ABC):
 
 
 #: Controllers by scenario name (``[controller] name``); entry-point group ``shoal.controllers``.
-CONTROLLERS = Registry("controller", "shoal.controllers", base=Controller)
+CONTROLLERS = Registry("controller", "shoal.controllers", base=Controller, default="adaptive")
 
 __all__ = ["CONTROLLERS", "ControlOutput", "Controller", "ControllerConfig"]

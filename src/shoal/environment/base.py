@@ -154,6 +154,6 @@ def table_columns(rows):
 
 
 #: Environment models by scenario name (``[environment] type``); group ``shoal.environments``.
-ENVIRONMENTS = Registry("environment", "shoal.environments", base=Environment)
+ENVIRONMENTS = Registry("environment", "shoal.environments", base=Environment, default="still_water")
 
 __all__ = ["ENVIRONMENTS", "Environment", "check_table", "table_columns", "unwrap_degrees", "velocity_ned"]

@@ -107,6 +107,10 @@ class Strategy(ABC):
 
     name: ClassVar[str]
     Config: ClassVar[type[FormationConfig]]
+    #: Whether every slot's reference is fixed to the path frame whatever the vehicles do (the
+    #: virtual structure): a turn tighter than a slot's offset to its inside then stops that
+    #: slot's reference and runs it backwards, which the scenario's checks refuse.
+    rigid_slots: ClassVar[bool] = False
 
     @classmethod
     @abstractmethod
@@ -141,8 +145,8 @@ class Strategy(ABC):
 
 
 #: Formation geometries by scenario name (``[formation] geometry``); group ``shoal.geometries``.
-GEOMETRIES = Registry("formation geometry", "shoal.geometries", base=Geometry)
+GEOMETRIES = Registry("formation geometry", "shoal.geometries", base=Geometry, default="line_abreast")
 #: Formation strategies by scenario name (``[formation] strategy``); group ``shoal.strategies``.
-STRATEGIES = Registry("formation strategy", "shoal.strategies", base=Strategy)
+STRATEGIES = Registry("formation strategy", "shoal.strategies", base=Strategy, default="virtual_structure")
 
 __all__ = ["GEOMETRIES", "STRATEGIES", "FormationConfig", "Geometry", "Pair", "Strategy", "StrategyContext"]

@@ -184,6 +184,7 @@ class VirtualStructure(_Rigid):
 
     frame: PathFrame
     offsets: np.ndarray
+    rigid_slots: ClassVar[bool] = True
     name: ClassVar[str] = "virtual_structure"
     Config: ClassVar[type] = VirtualStructureConfig
 

@@ -39,6 +39,12 @@ class Path(Config):
     def position(self, t):
         """(x, y, z) in m at time ``t`` (s)."""
 
+    def tightest_turns(self) -> dict:
+        """``{side: (radius m, the key that sets it)}`` of the path's tightest horizontal turn to
+        each side it turns to (``"port"``, ``"starboard"``), for the check that a rigid formation's
+        slots stay outside them; ``{}`` for a path that does not say (none is checked)."""
+        return {}
+
     def course(self, t):
         """Direction of horizontal motion at ``t`` (rad, from north towards east).
 
@@ -53,6 +59,6 @@ class Path(Config):
 
 
 #: Paths by scenario name (``[path] type``); entry-point group ``shoal.paths``.
-PATHS = Registry("path", "shoal.paths", base=Path)
+PATHS = Registry("path", "shoal.paths", base=Path, default="circle")
 
 __all__ = ["PATHS", "REST_SPEED", "Path", "as_time"]

@@ -44,6 +44,12 @@ class Circle(Path):
         turning = -(omega * t + self.phase) + jnp.where(omega < 0, jnp.pi, 0.0)
         return jnp.where(omega == 0, 0 * t, turning)
 
+    def tightest_turns(self) -> dict:
+        """Its one turn, of ``radius`` (m): to port for omega > 0, to starboard for omega < 0."""
+        if self.omega == 0.0:
+            return {}
+        return {("port" if self.omega > 0 else "starboard"): (self.radius, "path.radius")}
+
     def position(self, t):
         """(x, y, z) in m at time ``t`` (s)."""
         t = as_time(t)

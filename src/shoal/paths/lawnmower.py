@@ -73,6 +73,11 @@ class Lawnmower(Path):
         n = self.n_legs
         return (n * self.length + (n - 1) * math.pi * self.turn_radius) / self.speed
 
+    def tightest_turns(self) -> dict:
+        """Its half-circle turns between legs, of ``spacing / 2`` (m), to both sides in turn."""
+        r = self.spacing / 2.0
+        return {"port": (r, "path.spacing / 2"), "starboard": (r, "path.spacing / 2")}
+
     def position(self, t):
         """(x, y, z) in m at time ``t`` (s)."""
         t = as_time(t)

@@ -171,7 +171,7 @@ class ScenarioBase(_Strict):
         """No ``[actuators]`` table: the vehicle model's own set (ideal for the paper's model)."""
         if isinstance(data, dict) and "actuators" not in data:
             model = data.get("model", {})
-            name = model.get("name", "subudhi_sahu_4dof") if isinstance(model, dict) else getattr(model, "name", None)
+            name = model.get("name", MODELS.default) if isinstance(model, dict) else getattr(model, "name", None)
             if isinstance(name, str) and name in MODELS.names():
                 data = {**data, "actuators": {"type": MODELS[name].default_actuator}}
         return data
@@ -283,7 +283,7 @@ def _check_path_frame(scenario) -> None:
     stops and runs backwards: its speed is V (1 - y / R)).
     """
     path = scenario.path
-    rigid = scenario.formation.strategy == "virtual_structure"
+    rigid = STRATEGIES[scenario.formation.strategy].rigid_slots
     offsets = np.asarray(scenario.formation.geometry_config().layout(scenario.n_vehicles), dtype=float)
     turning_slots = rigid and bool(np.any(np.abs(offsets[:, :2]) > 0.0))
     if (scenario.formation.heading == "tangent" or turning_slots) and hasattr(path, "slowest_horizontal"):
@@ -299,12 +299,8 @@ def _check_path_frame(scenario) -> None:
     if not rigid:
         return
     # the tightest turn to each side: (radius m, how it is set) for port (cross < 0) and starboard (cross > 0)
-    if path.type == "lawnmower":
-        r = path.spacing / 2.0
-        inside = {"port": (r, "path.spacing / 2"), "starboard": (r, "path.spacing / 2")}
-    elif path.type in ("circle", "helix") and path.omega != 0.0:
-        inside = {("port" if path.omega > 0 else "starboard"): (path.radius, "path.radius")}
-    else:
+    inside = path.tightest_turns()
+    if not inside:
         return
     for k, cross in enumerate(offsets[:, 1]):
         side = "port" if cross < 0 else "starboard"
@@ -409,7 +405,7 @@ def scenario_model() -> type[ScenarioBase]:
 
     def formation_tag(value):
         get = value.get if isinstance(value, dict) else (lambda k, d: getattr(value, k, d))
-        return f"formation={get('strategy', 'virtual_structure')}/{get('geometry', 'line_abreast')}"
+        return f"formation={get('strategy', STRATEGIES.default)}/{get('geometry', GEOMETRIES.default)}"
 
     tagged.update({f"formation={k}": v for k, v in formation.items()})
     formation_union = Annotated[
@@ -438,44 +434,44 @@ def scenario_model() -> type[ScenarioBase]:
         "description": (str, Field("", description="one line on what the run shows")),
         "simulation": (SolverSettings, Field(default_factory=SolverSettings)),
         "model": (
-            union("model", "name", {k: c.Config for k, c in MODELS.items()}, "subudhi_sahu_4dof"),
-            Field(default_factory=lambda: MODELS["subudhi_sahu_4dof"].Config()),
+            union("model", "name", {k: c.Config for k, c in MODELS.items()}, MODELS.default),
+            Field(default_factory=lambda: MODELS[MODELS.default].Config()),
         ),
         "controller": (
-            union("controller", "name", {k: c.Config for k, c in CONTROLLERS.items()}, "adaptive"),
-            Field(default_factory=lambda: CONTROLLERS["adaptive"].Config()),
+            union("controller", "name", {k: c.Config for k, c in CONTROLLERS.items()}, CONTROLLERS.default),
+            Field(default_factory=lambda: CONTROLLERS[CONTROLLERS.default].Config()),
         ),
         "path": (
-            union("path", "type", dict(PATHS.items()), "circle"),
-            Field(default_factory=lambda: PATHS["circle"]()),
+            union("path", "type", dict(PATHS.items()), PATHS.default),
+            Field(default_factory=lambda: PATHS[PATHS.default]()),
         ),
-        "formation": (formation_union, Field(default_factory=lambda: formation["virtual_structure/line_abreast"]())),
+        "formation": (formation_union, Field(default_factory=lambda: formation[f"{STRATEGIES.default}/{GEOMETRIES.default}"]())),
         **{
             name: (cls, Field(default_factory=cls, description=(cls.__doc__ or "").strip().splitlines()[0]))
             for name, cls in FORCES.items()
         },
         "environment": (
-            union("environment", "type", dict(ENVIRONMENTS.items()), "still_water"),
-            Field(default_factory=lambda: ENVIRONMENTS["still_water"]()),
+            union("environment", "type", dict(ENVIRONMENTS.items()), ENVIRONMENTS.default),
+            Field(default_factory=lambda: ENVIRONMENTS[ENVIRONMENTS.default]()),
         ),
         "actuators": (
-            union("actuators", "type", dict(ACTUATORS.items()), "ideal"),
+            union("actuators", "type", dict(ACTUATORS.items()), ACTUATORS.default),
             Field(
-                default_factory=lambda: ACTUATORS["ideal"](),
+                default_factory=lambda: ACTUATORS[ACTUATORS.default](),
                 description="what turns the controller's demand into force (default: the vehicle model's own set)",
             ),
         ),
         "sensing": (
-            union("sensing", "type", dict(SENSORS.items()), "perfect"),
+            union("sensing", "type", dict(SENSORS.items()), SENSORS.default),
             Field(
-                default_factory=lambda: SENSORS["perfect"](),
+                default_factory=lambda: SENSORS[SENSORS.default](),
                 description="what the controller knows of its own vehicle (default: the true state)",
             ),
         ),
         "communication": (
-            union("communication", "type", dict(LINKS.items()), "perfect"),
+            union("communication", "type", dict(LINKS.items()), SENSORS.default),
             Field(
-                default_factory=lambda: LINKS["perfect"](),
+                default_factory=lambda: LINKS[LINKS.default](),
                 description="what vehicles know of each other (default: the true states, instantly)",
             ),
         ),

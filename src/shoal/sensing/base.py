@@ -84,6 +84,6 @@ class Sensor(Config):
 
 
 #: Sensor models by scenario name (``[sensing] type``); entry-point group ``shoal.sensors``.
-SENSORS = Registry("sensor model", "shoal.sensors", base=Sensor)
+SENSORS = Registry("sensor model", "shoal.sensors", base=Sensor, default="perfect")
 
 __all__ = ["SENSORS", "Sensor"]

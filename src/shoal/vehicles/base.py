@@ -118,6 +118,6 @@ class VehicleModel(ABC):
 
 
 #: Vehicle models by scenario name (``[model] name``); entry-point group ``shoal.models``.
-MODELS = Registry("vehicle model", "shoal.models", base=VehicleModel)
+MODELS = Registry("vehicle model", "shoal.models", base=VehicleModel, default="subudhi_sahu_4dof")
 
 __all__ = ["MODELS", "ModelConfig", "VehicleModel"]
