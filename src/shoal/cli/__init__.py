@@ -21,7 +21,7 @@ The modules: :mod:`~shoal.cli.common` (the application, exit codes, file lists, 
 (output locations, staging), :mod:`~shoal.cli.overrides` (a scenario with ``--duration``, ``--dt``
 and ``--set``), :mod:`~shoal.cli.progress` (progress bars), :mod:`~shoal.cli.figures` (a run's
 figures), one module per command (:mod:`~shoal.cli.run`, ``scenarios``, ``validate``, ``new``,
-``compare``, ``bench``, ``sweep``) and :mod:`~shoal.cli.entry` (:func:`main`, the console script).
+``compare``, ``bench``, ``sweep``, ``report``) and :mod:`~shoal.cli.entry` (:func:`main`, the console script).
 The commands are registered on :data:`app` in the order ``shoal --help`` lists them.
 """
 
@@ -38,6 +38,7 @@ from shoal.cli import new as _new_command
 from shoal.cli import compare as _compare_command
 from shoal.cli import bench as _bench_command
 from shoal.cli import sweep as _sweep_command
+from shoal.cli import report as _report_command
 
 # isort: on
 from shoal.cli.common import (

@@ -61,6 +61,18 @@ def _summary(metrics: dict, out: Path):
     return table
 
 
+def _stage_report(folder: Path, ds, metrics: dict, scenario_toml: str) -> str:
+    """Write the run's report.html into the staging ``folder``; returns its name."""
+    from shoal.errors import OutputError
+    from shoal.report import REPORT_FILE, render_run
+
+    try:
+        (folder / REPORT_FILE).write_text(render_run(ds, metrics, scenario_toml), encoding="utf-8")
+    except OSError as exc:
+        raise OutputError(f"cannot write the report: {exc.strerror or exc}") from None
+    return REPORT_FILE
+
+
 @app.command()
 def run(
     scenario: Annotated[str, typer.Argument(help="A built-in scenario name (see `shoal scenarios`) or a .toml file.")],
@@ -78,8 +90,11 @@ def run(
     ] = True,
     progress: Annotated[bool, typer.Option(help="Show a progress bar while simulating.")] = True,
     force: Annotated[bool, typer.Option(help="Replace the result of a differently named scenario in OUT.")] = False,
+    report: Annotated[
+        bool, typer.Option(help="Write OUT/report.html, the interactive page of the run (see `shoal report`).")
+    ] = True,
 ):
-    """Simulate a scenario; write result.nc, metrics.json, scenario.toml and figures/ to OUT."""
+    """Simulate a scenario; write result.nc, metrics.json, scenario.toml, report.html and figures/ to OUT."""
     with _guard(), contextlib.ExitStack() as cleanup:
         _import_heavy(figures=figures)
         from shoal import metrics as metrics_mod
@@ -98,7 +113,9 @@ def run(
             files, notes = [], []
 
             def stage_result():
-                files[:0] = _stage_result(staging, sc, ds, metrics, to_toml(sc))
+                files[:0] = _stage_result(staging, sc, ds, metrics, to_toml(sc)) + (
+                    [_stage_report(staging, ds, metrics, to_toml(sc))] if report else []
+                )
 
             if figures and sc.outputs.figures:
                 drawn, note = _draw_figures(ds, staging / "figures", worker, meanwhile=stage_result)
@@ -106,7 +123,9 @@ def run(
                 notes += [note] if note else []
             else:
                 stage_result()
-            replaced, removed = stage.publish(files, stale=[f"figures/{n}" for n in SHOAL_FIGURES])
+            # an older run's report.html goes with its result, so a --no-report run leaves none that lies
+            stale = [f"figures/{n}" for n in SHOAL_FIGURES] + ["report.html"]
+            replaced, removed = stage.publish(files, stale=stale)
         except BaseException:
             cleanup.close()  # the figure worker stopped before its folder goes
             stage.discard()
