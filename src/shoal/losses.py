@@ -134,7 +134,7 @@ def spec_from_built(b, tolerance_m: float | None = None, **overrides) -> LossSpe
         "pairs": tuple((int(i), int(j)) for i, j in b.pairs),
         "offsets": tuple(tuple(float(c) for c in row) for row in np.asarray(system.formation.offsets, dtype=float)),
         # what metrics.has_reference reads from a Result's scenario: the controller's class says
-        "has_reference": bool(getattr(system.controller, "tracks_reference", True)),
+        "has_reference": bool(system.controller.tracks_reference),
         "has_saturation": "saturated" in variables,
         "tau_limits": limits,
         "tolerance_m": float(metrics.DEFAULT_TOLERANCE_M if tolerance_m is None else tolerance_m),

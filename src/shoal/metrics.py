@@ -79,7 +79,7 @@ def has_reference(ds: xr.Dataset) -> bool:
     from shoal.control.base import CONTROLLERS
 
     if name in CONTROLLERS:
-        return bool(getattr(CONTROLLERS[name], "tracks_reference", True))
+        return bool(CONTROLLERS[name].tracks_reference)
     return name != "open_loop"
 
 

@@ -243,6 +243,8 @@ class AdaptiveController(Controller):
                 f"and inverse_dynamics or regressor_entries); model '{model.name}' has no regressor"
             )
         if config.linear_damping_regressor:
+            # optional model abilities (regressor_variant, regressor_entries, mass_matrix) are listed
+            # in shoal.vehicles.base beside the ones every model has
             if not hasattr(model, "regressor_variant"):
                 raise ParameterError(
                     f"controller.linear_damping_regressor: model '{model.name}' has no linear-damping regressor"

@@ -52,6 +52,11 @@ class Controller(ABC):
         output: what ``tau`` of its :class:`ControlOutput` is: ``"force"`` (a generalised
             body force (N, 6), the default) or the command vector an actuator set takes
             (its :attr:`shoal.actuators.base.Actuator.demand`).
+        tracks_reference: ``False`` for a law that ignores the reference (``open_loop`` holds a
+            table of commands): its run then reports no tracking or formation metrics.
+
+    A law that keeps its state in a set (projected estimates) overrides :attr:`constrains_state`
+    and :meth:`constrain_state`, which fixed-step solvers apply after every step.
     """
 
     name: ClassVar[str]
@@ -59,6 +64,16 @@ class Controller(ABC):
     vehicle_keys: ClassVar[dict[str, str]] = {}
     output: ClassVar[str] = "force"
     uses_plant_params: ClassVar[bool] = False
+    tracks_reference: ClassVar[bool] = True
+
+    @property
+    def constrains_state(self) -> bool:
+        """Whether :meth:`constrain_state` changes anything (``False`` unless a law keeps a set)."""
+        return False
+
+    def constrain_state(self, state):
+        """``state`` put back into the law's admissible set (as it is, by default)."""
+        return state
 
     @classmethod
     @abstractmethod

@@ -8,7 +8,6 @@ down). See :mod:`shoal.environment.base` for the conventions and docs/currents.m
 
 from __future__ import annotations
 
-import math
 from typing import ClassVar, Literal
 
 import jax.numpy as jnp

@@ -85,7 +85,7 @@ class Noisy(Sensor):
         """The run's sensor. The seed is not part of it: it enters the run through the initial
         state (:meth:`_BoundNoisy.init_state`), so runs that differ only in their seeds share one
         compiled program and a sweep over seeds runs as one vmapped batch."""
-        active = getattr(model, "active_dofs", range(6))
+        active = model.active_dofs
         mask = np.array([1.0 if i in active else 0.0 for i in range(6)])
         return _BoundNoisy(self.model_copy(update={"seed": 0}), mask)
 

@@ -297,6 +297,7 @@ def _fleet_split(system, settings, trees, n_vehicles):
     vehicles ran 28x slower, and gained nothing at 300)."""
     if settings.method.adaptive:
         return None
+    # optional in the engine's protocol (any system may be integrated; solvers.py, "bind")
     if getattr(system, "vehicles_independent", False) or os.environ.get("SHOAL_FORCE_FLEET_SPLIT") == "1":
         return fleet_shardings(trees, n_vehicles)
     return None

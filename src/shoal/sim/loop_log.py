@@ -75,6 +75,8 @@ class Logging:
         """``{name: Constant}`` the Result records: the controller's, then the actuators'."""
         out = {**self.controller.constants(self.params), **self._actuators.constants()}
         for part in (self.sensing, self.links):
+            # a bound sensor or link is its model's own run-time object, with no common base to
+            # declare these on: the one probe of what it records
             if part is not None and hasattr(part, "constants"):
                 out.update(part.constants())
         return out

@@ -53,6 +53,13 @@ class Carry(NamedTuple):
     culprit: jax.Array | None = None
 
 
+# The engine integrates any system (shoal.simulate), not only a ClosedLoop: beyond vector_field and
+# monitor, the abilities below (bind, monitor_scale, monitor_extra, update_every, inputs,
+# constrains) are optional parts of its protocol (shoal.sim.engine's docstring), so the solvers
+# ask for them here, each once, where a loop's own methods would otherwise be required of every
+# system.
+
+
 def bind(system, args):
     """``(system, args)`` as a step sees them: a system that takes its numbers as data (it has
     ``bind(args)``, as :class:`shoal.sim.system.ClosedLoop` has) rebuilt from ``args``, which

@@ -99,7 +99,7 @@ def _modes(scenario) -> list[tuple[int, complex, str]]:
     from shoal.vehicles.base import MODELS
 
     model = MODELS[scenario.model.name].from_config(scenario.model)
-    if not hasattr(model, "rest_modes"):
+    if not hasattr(model, "rest_modes"):  # an optional model ability: a model without it has no known modes
         return []
     # Each distinct vehicle once (a fleet is mostly one config): the modes of the first vehicle
     # with that config stand for all of them.

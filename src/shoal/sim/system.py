@@ -80,7 +80,7 @@ def stays_level(model, eta0, nu0) -> bool:
     ``active_dofs``, so p and q never change) and every vehicle starts with
     phi = theta = p = q = 0: then phi_dot = theta_dot = 0 exactly (eq 7 at zero attitude).
     """
-    active = getattr(model, "active_dofs", range(6))  # a model that does not say moves all six
+    active = model.active_dofs  # VehicleModel declares it: all six unless the model says
     if 3 in active or 4 in active:
         return False
     return bool(np.all(np.asarray(eta0)[:, 3:5] == 0) and np.all(np.asarray(nu0)[:, 3:5] == 0))
@@ -151,7 +151,7 @@ class ClosedLoop(DiscreteEvents, Health, Logging):
     @property
     def constrains(self) -> bool:
         """Whether :meth:`constrain` changes anything (a controller that keeps its state in a set)."""
-        return bool(getattr(self.controller, "constrains_state", False))
+        return bool(self.controller.constrains_state)
 
     def constrain(self, x):
         """``x`` with the controller's state put back into its admissible set (the adaptive law's
@@ -166,7 +166,7 @@ class ClosedLoop(DiscreteEvents, Health, Logging):
         A controller that declares ``uses_plant_params`` (computed torque with the exact model)
         also gets the plant's parameter pytree.
         """
-        extra = {"params": params} if getattr(self.controller, "uses_plant_params", False) else {}
+        extra = {"params": params} if self.controller.uses_plant_params else {}
         out = self.controller.control(x["eta"], x["nu"], x.get("controller"), ref, self.kin, **extra)
         tau = out.tau
         for force in self.forces:
@@ -176,7 +176,7 @@ class ClosedLoop(DiscreteEvents, Health, Logging):
     @property
     def has_current(self) -> bool:
         """Whether the environment moves the water (the Result then logs ``current``)."""
-        return self.environment is not None and bool(getattr(self.environment, "has_current", True))
+        return self.environment is not None and bool(self.environment.has_current)
 
     def _current(self, t, eta):
         """The water's velocity ``(N, 3)`` in {I} (m/s) at each vehicle's position, or ``None``."""
@@ -285,7 +285,7 @@ class ClosedLoop(DiscreteEvents, Health, Logging):
         return (
             self.formation.message_senders() is None
             and self.links is None
-            and not any(getattr(f, "couples_vehicles", True) for f in self.forces)
+            and not any(f.couples_vehicles for f in self.forces)
         )
 
 
