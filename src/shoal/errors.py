@@ -35,6 +35,11 @@ class OutputError(ShoalError, OSError):
     """An output folder or file cannot be written."""
 
 
+class EnvironmentProblem(ShoalError, RuntimeError):
+    """The machine or the process's environment (a variable such as ``JAX_PLATFORMS``, the disk,
+    an install) stops the command: neither the scenario nor Shoal is at fault."""
+
+
 def did_you_mean(name: str, choices: Iterable[str]) -> str:
     """Return ``" (did you mean 'x'?)"`` for the closest of ``choices``, or ``""``."""
     close = difflib.get_close_matches(str(name), list(choices), n=1, cutoff=0.5)

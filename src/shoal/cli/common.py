@@ -5,10 +5,32 @@ from __future__ import annotations
 import sys
 
 import typer
+import typer.core
 
 from shoal.errors import one_line
 
+
+class _ShoalGroup(typer.core.TyperGroup):
+    """The command group, checking what click's own parsing cannot tell apart (:func:`_refuse_empty_out`)."""
+
+    def resolve_command(self, ctx, args):
+        name, command, rest = super().resolve_command(ctx, args)
+        _refuse_empty_out(rest)
+        return name, command, rest
+
+
+def _refuse_empty_out(args: list[str]) -> None:
+    """Refuse ``--out ''`` (an unset shell variable, ``--out "$DIR"``): as a path it is the current
+    folder, where a run would write its files among the user's. ``--out .`` says so on purpose."""
+    for k, arg in enumerate(args):
+        if arg == "--":
+            return
+        if arg == "--out=" or (arg in ("--out", "-o") and k + 1 < len(args) and args[k + 1] == ""):
+            _fail(f"{arg.rstrip('=')} '': an empty path is not a folder; give a folder name (--out . for the current folder)")
+
+
 app = typer.Typer(
+    cls=_ShoalGroup,
     help=(
         "Shoal: simulate and control formations of autonomous underwater vehicles.\n\n"
         "Start with `shoal run paper --out runs/paper`, which reproduces Subudhi & Sahu (ACODS-2012): "
@@ -19,8 +41,10 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 
-#: Exit codes: a bad input or a failed run, and an interruption (128 + SIGINT, as shells do).
-EXIT_ERROR, EXIT_INTERRUPTED = 1, 130
+#: Exit codes: a bad input or a failed run; an interruption, 128 + the signal's number as shells
+#: report it (SIGINT 130, SIGTERM 143, SIGHUP 129: :data:`shoal.cli.interrupts.STOP_SIGNALS`); and
+#: a stdout whose reader went away (128 + SIGPIPE, as for a tool that SIGPIPE ended).
+EXIT_ERROR, EXIT_INTERRUPTED, EXIT_TERMINATED, EXIT_HANGUP, EXIT_BROKEN_PIPE = 1, 130, 143, 129, 141
 
 #: The figure files ``shoal run`` draws (:func:`shoal.plots.paper.write_paper_figures`). A run
 #: removes a file of this list from OUT/figures when it did not redraw it (it would belong to an

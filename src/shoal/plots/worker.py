@@ -11,7 +11,7 @@ collects the file names it wrote.
 It is started only where a core is idle (:func:`idle_core`): on a machine busy with other work it would
 only compete with the command for a core.
 
-The worker ignores SIGINT (the command's process handles Ctrl-C and stops it) and exits when its
+The worker ignores SIGINT, SIGTERM and SIGHUP (the command's process handles them and stops it) and exits when its
 standard input closes, so it never outlives the command. Anything that goes wrong in it (it cannot
 start, it fails, it is killed) costs only time: the command draws the figures itself.
 """
@@ -54,7 +54,9 @@ def _warm_up(Figure) -> None:
 
 def _serve() -> None:
     """The worker's main: import, warm up, draw what arrives on stdin, answer on stdout as JSON."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for name in ("SIGINT", "SIGTERM", "SIGHUP"):  # the command's process handles them, and stops this one
+        if hasattr(signal, name):
+            signal.signal(getattr(signal, name), signal.SIG_IGN)
     from matplotlib.figure import Figure
 
     from shoal.plots import paper

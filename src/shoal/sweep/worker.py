@@ -1,9 +1,11 @@
 """Set-up of the embedded cluster's worker processes (a Dask preload module).
 
 A Ctrl-C in a terminal reaches every process of its process group, the embedded cluster's
-workers too. They ignore it: the sweep's own process handles it (cancels the batches, closes
-the cluster, prints one ``interrupted`` line), and a worker that died of it first would print
-Dask's tracebacks on the way.
+workers too, and so does a SIGTERM or SIGHUP sent to the group (a job scheduler stopping the
+job, a terminal closing). The workers ignore them: the sweep's own process handles them (cancels
+the batches, closes the cluster, which stops each worker through Dask's nanny, by SIGKILL if it
+does not stop at once, and prints one line), and a worker that died of one first would print
+Dask's tracebacks on the way. A worker whose sweep process is gone exits (Dask watches the parent).
 """
 
 from __future__ import annotations
@@ -15,4 +17,6 @@ import threading
 def dask_setup(worker=None) -> None:
     """Called by Dask in each worker process when it starts."""
     if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        for name in ("SIGINT", "SIGTERM", "SIGHUP"):
+            if hasattr(signal, name):
+                signal.signal(getattr(signal, name), signal.SIG_IGN)
