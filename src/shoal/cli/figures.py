@@ -8,6 +8,7 @@ import shutil
 from pathlib import Path
 
 from shoal.cli.interrupts import _checkpoint
+from shoal.errors import ShoalError
 
 
 @contextlib.contextmanager
@@ -34,14 +35,20 @@ def _draw_figures(ds, folder: Path, worker=None, meanwhile=None) -> tuple[list[s
 
     With a figure ``worker``, ``meanwhile()`` (writing the result) runs while it draws its share.
     A figure that cannot be drawn does not cost the run its result: the reason is reported instead.
+    A figure that was drawn but cannot be written (a full or failing disk) is an output the run
+    promised and lost: that fails the run (:func:`shoal.cli.output.write_failed`).
     """
+    from shoal.cli.output import shown, write_failed
     from shoal.plots.paper import start_paper_figures
 
-    folder.mkdir(exist_ok=True)
+    try:
+        folder.mkdir(exist_ok=True)
+    except OSError as exc:
+        raise write_failed(exc, folder) from None
     finish = error = None
     try:
         finish = start_paper_figures(ds, folder, worker=worker)  # the pairs: the Result's formation edges
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, OSError):
         raise
     except Exception as exc:  # noqa: BLE001 - reported, and the result is still written
         error = exc
@@ -53,6 +60,13 @@ def _draw_figures(ds, folder: Path, worker=None, meanwhile=None) -> tuple[list[s
         written = finish()
     except KeyboardInterrupt:
         raise
+    except OSError as exc:
+        if isinstance(exc, ShoalError):
+            raise
+        shutil.rmtree(folder, ignore_errors=True)
+        if exc.filename:
+            raise write_failed(exc, Path(exc.filename)) from None
+        raise write_failed(exc, folder, f"the figures into {shown(folder)}") from None
     except Exception as exc:  # noqa: BLE001 - reported, and the result is still written
         shutil.rmtree(folder, ignore_errors=True)
         return [], f"figures not drawn ({exc.__class__.__name__}: {exc})"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
 import re
@@ -13,8 +14,9 @@ import tomllib
 from pathlib import Path
 
 from shoal.cli.common import RESULT_FILES, SLUG_LIMIT, _say
-from shoal.cli.interrupts import _checkpoint, _deferred, _Interrupt
+from shoal.cli.interrupts import _checkpoint, _deferred, _Interrupt, os_problem
 from shoal.errors import OutputError, ShoalError, one_line
+from shoal.files import write_atomic
 
 # -- output locations ---------------------------------------------------------------------------
 
@@ -58,8 +60,20 @@ def _previous_scenario(out: Path) -> str | None:
     return name if isinstance(name, str) else ""
 
 
+def _check_out_path(out: Path) -> None:
+    """Refuse an ``--out`` the file system cannot name (a name over 255 bytes, a path over PATH_MAX)
+    before anything runs: said as such, not as a missing folder or a bug."""
+    try:
+        os.stat(out)
+    except OSError as exc:
+        if exc.errno in (errno.ENOENT, errno.ENOTDIR):
+            return
+        raise OutputError(os_problem(exc, f"--out {out}") or f"--out {out}: {exc.strerror or exc}") from None
+
+
 def _refuse_other_scenario(out: Path, name: str, force: bool) -> None:
     """Refuse to replace the result of a differently named scenario unless ``--force``."""
+    _check_out_path(out)
     if force or not out.is_dir():
         return
     previous = _previous_scenario(out)
@@ -91,6 +105,7 @@ class _Staging:
         return OutputError(one_line(f"--out {self.out}: {what} ({exc.strerror or exc}); {fix}"))
 
     def open(self) -> Path:
+        _check_out_path(self.out)
         if self.abs.exists() and not self.abs.is_dir():
             raise OutputError(f"--out {self.out}: exists and is not a folder; choose a folder path")
         try:
@@ -115,6 +130,7 @@ class _Staging:
                 if not self.abs.exists():
                     raise
                 self.dir = Path(tempfile.mkdtemp(prefix=".shoal-staging-", dir=self.abs))
+            _STAGED[self.dir] = self.out
             umask = os.umask(0)
             os.umask(umask)
             os.chmod(self.dir, 0o777 & ~umask)  # mkdtemp's 0700 would make a new --out private
@@ -133,6 +149,7 @@ class _Staging:
         with _deferred():
             if self.dir is not None:
                 shutil.rmtree(self.dir, ignore_errors=True)
+                _STAGED.pop(self.dir, None)
                 self.dir = None
             for d in reversed(self.created):
                 with contextlib.suppress(OSError):
@@ -152,6 +169,7 @@ class _Staging:
                     os.rename(self.dir, self.abs)
                 except OSError as exc:
                     raise self._oserror(exc) from None
+                _STAGED.pop(self.dir, None)
                 self.dir = None
                 if _Interrupt.seen:  # held while renaming: undo it (discard then removes created parents)
                     shutil.rmtree(self.abs, ignore_errors=True)
@@ -202,6 +220,7 @@ class _Staging:
                     with contextlib.suppress(OSError):
                         d.rmdir()
                 if stuck:  # an older file could not be put back: keep it where it is, and say where
+                    _STAGED.pop(self.dir, None)
                     self.dir = None
                     raise OutputError(
                         one_line(f"--out {self.out}: cannot replace the outputs; earlier files are kept in {aside}")
@@ -217,18 +236,82 @@ class _Staging:
             return replaced, removed
 
 
+#: Each open staging folder, and the --out its files are for (:func:`shown`).
+_STAGED: dict[Path, Path] = {}
+
+
+def shown(path: Path) -> Path:
+    """``path`` as the user will know it: a file in a staging folder named where it goes in ``--out``."""
+    path = Path(path)
+    for staging, out in _STAGED.items():
+        if path == staging or staging in path.parents:
+            return out / path.relative_to(staging)
+    return path
+
+
+def write_failed(exc: OSError, path: Path, what: str | None = None) -> OutputError:
+    """The error for an output that could not be written: the file (as it would be in ``--out``), the
+    cause and the remedy. The run fails (its --out is left as it was): an output it promises is missing."""
+    name = shown(path)
+    out = next((o for s, o in _STAGED.items() if s == Path(path) or s in Path(path).parents), None)
+    kept = f"; --out {out} is left as it was" if out is not None else ""
+    what = f"cannot write {what or name}"
+    message = os_problem(exc, what)
+    if message is None:
+        message = f"{what}: {exc.strerror or exc}; make room for it or choose another --out"
+    return OutputError(one_line(message + kept))
+
+
+#: Free space (beyond 4x the Result's arrays) under which result.nc is built in memory first.
+_TIGHT_MARGIN = 64 * 2**20
+
+
+def _result_on_a_full_disk(ds, path: Path, free: int) -> None:
+    """Write result.nc where the disk is nearly full: the file is built in memory, refused if
+    it is larger than the free space, and written by plain file I/O, so that a disk that fills fails
+    as one OSError (ENOSPC). HDF5 writing to a disk that fills under it prints tracebacks and can
+    crash the interpreter (a segmentation fault, leaving the staging folder behind)."""
+    from shoal.sim.result import _no_distributed_scheduler
+
+    with _no_distributed_scheduler():
+        data = ds.to_netcdf(engine="h5netcdf")
+    if len(data) > free:
+        raise OSError(errno.ENOSPC, f"result.nc needs {len(data) / 2**20:.3g} MiB, {free / 2**20:.3g} MiB are free")
+    write_atomic(path, lambda tmp: tmp.write_bytes(data))
+
+
 def _stage_result(folder: Path, sc, ds, metrics: dict, scenario_toml: str) -> list[str]:
     from shoal.sim import result as result_mod
 
-    folder.mkdir(exist_ok=True)
-    result_mod.save(ds, folder / "result.nc")
     try:
-        (folder / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
-        (folder / "scenario.toml").write_text(scenario_toml, encoding="utf-8")
+        folder.mkdir(exist_ok=True)
+        free = shutil.disk_usage(folder).free
     except OSError as exc:
-        raise OutputError(f"cannot write the outputs: {exc.strerror or exc}") from None
+        raise write_failed(exc, folder) from None
+    tight = free < 4 * int(ds.nbytes) + _TIGHT_MARGIN
+
+    def write_result(path):
+        return _result_on_a_full_disk(ds, path, free) if tight else result_mod.save(ds, path)
+    writers = (
+        ("result.nc", write_result),
+        ("metrics.json", lambda path: path.write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")),
+        ("scenario.toml", lambda path: path.write_text(scenario_toml, encoding="utf-8")),
+    )
+    for name, write in writers:
+        try:
+            write(folder / name)
+        except OSError as exc:
+            if isinstance(exc, OutputError) and isinstance(exc.__context__, OSError):
+                exc = exc.__context__  # (shoal.sim.result.save's, naming the staging folder): the cause
+            raise write_failed(exc, folder / name) from None
     _checkpoint()
     return list(RESULT_FILES)
+
+
+def _note(text: str) -> None:
+    """One line ``note: ...`` on stderr: something the user should know that did not stop the command."""
+    sys.stderr.write(f"note: {one_line(text)}\n")
+    sys.stderr.flush()
 
 
 def _report(replaced: list[str], removed: list[str], out: Path, notes: list[str]) -> None:
