@@ -12,7 +12,7 @@ import typer
 
 from shoal.cli.common import _say, app
 from shoal.cli.interrupts import _checkpoint, _deferred, _guard, _import_heavy, _sigint_held
-from shoal.cli.output import slug
+from shoal.cli.output import _note, slug
 from shoal.cli.progress import _sweep_progress
 from shoal.errors import OutputError, ShoalError, one_line
 
@@ -138,7 +138,7 @@ def sweep(
             try:
                 outcome = run_sweep(
                     sw, out_dir, batch_size=batch_size, workers=workers, scheduler=scheduler, netcdf=netcdf,
-                    on_start=on_start, on_progress=on_progress, poll=_checkpoint, plan=plan,
+                    on_start=on_start, on_progress=on_progress, poll=_checkpoint, plan=plan, on_note=_note,
                 )
             finally:
                 close()

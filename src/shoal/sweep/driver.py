@@ -30,6 +30,7 @@ class Outcome:
     table: object = None
     lost: list = dataclasses.field(default_factory=list)  # (number of runs, reason)
     counts: dict = dataclasses.field(default_factory=dict)  # {status: runs} in the table
+    damaged: list = dataclasses.field(default_factory=list)  # (where an unreadable part is now, why)
 
     @property
     def lost_runs(self) -> int:
@@ -67,10 +68,11 @@ def plan_sweep(spec: SweepSpec, out: Path, *, batch_size: int = DEFAULT_BATCH_SI
 
 def run_sweep(spec: SweepSpec, out: Path, *, batch_size: int = DEFAULT_BATCH_SIZE, workers: int | None = None,
               scheduler: str | None = None, netcdf: bool = False, on_start=None, on_progress=None, poll=None,
-              plan: Plan | None = None) -> Outcome:
+              plan: Plan | None = None, on_note=None) -> Outcome:
     """Run ``spec`` into the folder ``out`` (layout in :mod:`shoal.sweep.store`).
 
-    ``on_start(total, skipped)`` once the runs are planned; ``on_progress(runs)`` after each
+    ``on_note(text)`` for each thing the user should know that does not stop the sweep (a part that
+    could not be read, moved aside); ``on_start(total, skipped)`` once the runs are planned; ``on_progress(runs)`` after each
     batch is recorded; ``poll()`` often (it may raise to stop: Ctrl-C). Every run is validated
     before anything runs or is written (:func:`plan_sweep`; pass its ``plan`` to skip doing it
     again): a bad value raises a one-line ScenarioError naming the run and the key.
@@ -83,6 +85,9 @@ def run_sweep(spec: SweepSpec, out: Path, *, batch_size: int = DEFAULT_BATCH_SIZ
     store = Store(out, spec.swept_keys)
     store.open()
     outcome = Outcome(total=len(runs), skipped=len(done))
+    outcome.damaged = store.set_aside_damaged()  # (the plan did not count their runs as done)
+    for moved, why in outcome.damaged if on_note is not None else ():
+        on_note(f"{store.parts / moved.name} could not be read ({why}); moved to {moved}, its runs run again")
     if on_start is not None:
         on_start(len(runs), len(done))
 

@@ -7,7 +7,10 @@ Layout of a sweep's folder ``OUT``:
   loses only the batches in flight;
 * ``OUT/results.parquet``: every run of the sweep as it is now, one row each (merged from the
   parts, written atomically at the end of every ``shoal sweep``);
-* ``OUT/runs/<run id>/result.nc``: each run's Result, when asked for (``--netcdf``).
+* ``OUT/runs/<run id>/result.nc``: each run's Result, when asked for (``--netcdf``);
+* ``OUT/parts-damaged/``: parts that could not be read (truncated or damaged after they were
+  written: by a full disk, a copy cut short, a crash of the file system), moved there by the next
+  ``shoal sweep``, which says so and runs their runs again.
 
 A rerun of the same sweep skips a run whose index and scenario hash (the content of its
 document) are recorded with a final status (``ok`` or ``diverged``) and retries the others.
@@ -17,6 +20,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import time
 from pathlib import Path
 
@@ -25,6 +29,8 @@ from shoal.sim.result import write_atomic
 from shoal.sweep.batch import BASE_COLUMNS, FINAL_STATUSES, METRIC_PREFIX
 
 TABLE = "results.parquet"
+#: Where unreadable parts are moved (:meth:`Store.set_aside_damaged`).
+DAMAGED = "parts-damaged"
 
 
 def _column(values: list):
@@ -104,6 +110,34 @@ class Store:
             self.parts.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise OutputError(f"--out {self.out}: cannot write there ({exc.strerror or exc}); choose a writable folder") from None
+
+    def set_aside_damaged(self) -> list[tuple[Path, str]]:
+        """Move every part that cannot be read into ``OUT/parts-damaged/``; ``[(where it is now, why)]``.
+
+        A part is written under a temporary name and renamed into place, so an unreadable one was
+        damaged afterwards; its runs are not recorded (:meth:`recorded` skips it) and run again.
+        Kept, not deleted: it is the user's data and may tell what happened.
+        """
+        import pyarrow.parquet as pq
+
+        moved = []
+        for path in self._part_files():
+            try:
+                pq.read_metadata(path)
+                continue
+            except Exception as exc:  # noqa: BLE001 - whatever pyarrow says: it cannot be read
+                why = f"{exc.__class__.__name__}: {exc}"
+            target = self.out / DAMAGED / path.name
+            try:
+                target.parent.mkdir(exist_ok=True)
+                os.replace(path, target)
+            except OSError as exc:
+                raise OutputError(
+                    f"{path} cannot be read ({why}) nor moved aside ({exc.strerror or exc}); move or delete it, "
+                    "then rerun"
+                ) from None
+            moved.append((target, why))
+        return moved
 
     def _part_files(self) -> list[Path]:
         return sorted(self.parts.glob("part-*.parquet")) if self.parts.is_dir() else []
