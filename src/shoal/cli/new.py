@@ -15,7 +15,9 @@ from shoal.errors import OutputError, one_line
 
 @app.command()
 def new(
-    name: Annotated[str, typer.Argument(help="Scenario name; writes NAME.toml (or --out FILE).")],
+    name: Annotated[
+        str, typer.Argument(help="Scenario name; writes NAME.toml (or --out FILE). A NAME ending in .toml is the file.")
+    ],
     out: Annotated[Path | None, typer.Option("--out", "-o", help="File to write (default: NAME.toml).")] = None,
     force: Annotated[bool, typer.Option(help="Overwrite an existing file.")] = False,
 ):
@@ -28,7 +30,12 @@ def new(
             raise OutputError(
                 f"scenario name {one_line(repr(name), limit=80)}: use letters, digits, spaces and punctuation"
             )
-        path = out if out is not None else Path(f"{slug(name)}.toml")
+        if name.lower().endswith(".toml") and Path(name).stem.strip():
+            # `shoal new survey.toml`: the file to write (never survey.toml.toml), named after its stem
+            default, name = Path(name), Path(name).stem
+        else:
+            default = Path(f"{slug(name)}.toml")
+        path = out if out is not None else default
         if path.exists() and not force:
             raise OutputError(f"{path} already exists; choose another name or pass --force")
         text = template_toml(name)
