@@ -45,7 +45,7 @@ def paper_run(tmp_path_factory):
 @pytest.mark.slow
 def test_run_writes_every_output(paper_run):
     out, res = paper_run
-    assert sorted(p.name for p in out.iterdir()) == ["figures", "metrics.json", "result.nc", "scenario.toml"]
+    assert sorted(p.name for p in out.iterdir()) == ["figures", "metrics.json", "report.html", "result.nc", "scenario.toml"]
     assert sorted(p.name for p in (out / "figures").iterdir()) == FIGURES
     for name in FIGURES:
         data = (out / "figures" / name).read_bytes()

@@ -5,8 +5,7 @@ key, ``arrays`` ``{key: numpy array}`` (sent as little-endian base64, :mod:`shoa
 
 Decimation (each one is stated in the page, ``payload["notes"]``):
 
-- 3-D view: at most :data:`MAX_FRAMES` frames, at samples evenly spaced over the run (first and last
-  included); at most :data:`MAX_VIEW_VEHICLES` vehicles, evenly spaced in index order (the edges drawn
+- 3-D view: at most :data:`MAX_FRAMES` frames, every k-th sample (the last included); at most :data:`MAX_VIEW_VEHICLES` vehicles, evenly spaced in index order (the edges drawn
   are those between drawn vehicles); the reference paths through at most :data:`REFERENCE_POINTS`
   points in all.
 - Figures: at most :data:`MAX_SERIES_VEHICLES` vehicles, evenly spaced in index order. Every curve gets
@@ -24,7 +23,7 @@ from shoal.kinematics import ETA_DOFS, NU_DOFS
 from shoal.plots.common import active_dofs
 
 #: Most frames of the 3-D view.
-MAX_FRAMES = 200
+MAX_FRAMES = 250
 #: Most vehicles the 3-D view draws (a larger fleet: this many, evenly spaced in index order).
 MAX_VIEW_VEHICLES = 100
 #: Most points of all reference paths of the 3-D view together.
@@ -46,6 +45,18 @@ def evenly_spaced(n: int, most: int) -> np.ndarray:
     if n <= most:
         return np.arange(n)
     return np.unique(np.round(np.linspace(0, n - 1, most)).astype(np.int64))
+
+
+def every_kth(n: int, most: int) -> np.ndarray:
+    """At most ``most`` (>= 2) indices of ``range(n)``: every k-th from 0, k as small as allows, and ``n - 1``
+    (so the spacing is even, except before the last where it may be shorter)."""
+    if n <= most:
+        return np.arange(n)
+    k = -(-(n - 1) // (most - 1))
+    idx = np.arange(0, n, k)
+    if idx[-1] != n - 1:
+        idx = np.append(idx if idx.size < most else idx[:-1], n - 1)
+    return idx
 
 
 def wrap(angle: np.ndarray) -> np.ndarray:
@@ -100,12 +111,12 @@ def _view(ds, time, names, dofs, arrays: _Arrays, notes: list[str]) -> dict:
     from shoal.metrics import distances, edge_pairs
 
     n_t, n = time.size, len(names)
-    frames = evenly_spaced(n_t, MAX_FRAMES)
+    frames = every_kth(n_t, MAX_FRAMES)
     drawn = evenly_spaced(n, MAX_VIEW_VEHICLES)
     if frames.size < n_t:
         notes.append(
-            f"3-D view: {frames.size} frames of the {n_t} logged samples, evenly spaced over the run "
-            f"(about every {(time[-1] - time[0]) / max(frames.size - 1, 1):.3g} s)."
+            f"3-D view: {frames.size} frames of the {n_t} logged samples: one in {frames[1] - frames[0]} "
+            f"(every {time[frames[1]] - time[0]:.4g} s) and the last."
         )
     if drawn.size < n:
         notes.append(f"3-D view: {drawn.size} of the {n} vehicles, evenly spaced in index order.")
@@ -139,8 +150,11 @@ def _view(ds, time, names, dofs, arrays: _Arrays, notes: list[str]) -> dict:
     # drawn that long (a formation a few metres deep on a path 60 m wide would be a flat sheet).
     aspect = np.maximum((hi - lo + 2 * pad) / (span + 2 * pad), MIN_ASPECT)
     stretched = [ETA_DOFS[k] for k in range(3) if (hi[k] - lo[k] + 2 * pad) / (span + 2 * pad) < MIN_ASPECT]
-    if stretched:
-        notes.append(f"3-D view: the {' and '.join(stretched)} axis drawn stretched (to {MIN_ASPECT:g} of the longest).")
+    aspect_note = (
+        f"The {' and '.join(stretched)} axis is drawn stretched, to {MIN_ASPECT:g} of the longest axis."
+        if stretched
+        else "The axes are drawn to scale."
+    )
     return {
         "frames": int(frames.size),
         "frame_time": arrays.add(time[frames], "<f8"),
@@ -154,6 +168,7 @@ def _view(ds, time, names, dofs, arrays: _Arrays, notes: list[str]) -> dict:
         "error_scale": error_scale,
         "range": [[float(lo[k] - pad), float(hi[k] + pad)] for k in range(3)],
         "aspect": [float(a) for a in aspect],
+        "aspect_note": aspect_note,
         "heading_length": 0.04 * span,
         "trail_frames": TRAIL_FRAMES,
         "eta_dofs": [ETA_DOFS[i] for i in dofs],

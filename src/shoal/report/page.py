@@ -146,6 +146,8 @@ pre {{ background: #f6f6f6; padding: 1em; overflow: auto; max-height: 40em; }}
 <h2>Decimation</h2>
 <ul id="decimation">{"".join(f"<li>{e(n)}</li>" for n in notes)}</ul>
 <h2>The fleet</h2>
+<p>Play, pause or drag the slider; drag to turn the view, scroll to zoom; hover over a vehicle to read its
+state. {e(payload["view"]["aspect_note"])}</p>
 <div id="view3d" class="plot" data-figure="3-D view"></div>
 <h2>Figures</h2>
 <p>The time axes move together: zoom or pan one and the others follow; double-click resets.</p>
