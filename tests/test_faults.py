@@ -292,7 +292,7 @@ def test_a_real_full_tmpfs_fails_the_run_in_one_line(tmp_path):
     script = (f"mount -t tmpfs -o size=200k tmpfs {tmp_path / 'disk'} || exit 77; "
               f"{' '.join(map(repr, shoal_cmd('run', 'paper', '--duration', '20', '--no-progress', '--out')))} "
               f"{tmp_path / 'disk' / 'out'}; echo \"rc=$?\"; ls -A {tmp_path / 'disk'}")  # fmt: skip
-    proc = subprocess.run(["unshare", "-m", "sh", "-c", script], capture_output=True, text=True, timeout=HANG)
+    proc = subprocess.run(["unshare", "-m", "sh", "-c", script], capture_output=True, text=True, timeout=HANG, check=False)
     if proc.returncode == 77:
         pytest.skip("no tmpfs can be mounted here")
     line = _one_error_line(proc.stderr)
@@ -406,7 +406,7 @@ def test_jax_platforms_naming_a_missing_backend_is_one_line(platform, command, t
     before = tree(tmp_path)
     env = {**os.environ, "JAX_PLATFORMS": platform}
     proc = subprocess.run(shoal_cmd(command, target, "--out", "out")[: None if command != "validate" else -2],
-                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=HANG)  # fmt: skip
+                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=HANG, check=False)  # fmt: skip
     assert proc.returncode == 1, proc.stderr
     line = _one_error_line(proc.stderr)
     assert line.startswith(f"error: JAX_PLATFORMS={platform}: JAX cannot start that backend on this machine ("), line
@@ -421,7 +421,7 @@ def test_a_closed_stdout_ends_quietly_with_141(tmp_path):
     os.close(read_end)
     try:
         proc = subprocess.run(shoal_cmd("scenarios"), stdout=write_end, stderr=subprocess.PIPE, text=True,
-                              timeout=HANG, cwd=tmp_path)  # fmt: skip
+                              timeout=HANG, cwd=tmp_path, check=False)  # fmt: skip
     finally:
         os.close(write_end)
     assert proc.returncode == 141 and proc.stderr == "", proc.stderr
@@ -431,7 +431,7 @@ def test_a_closed_stdout_ends_quietly_with_141(tmp_path):
 def test_head_of_the_scenario_list_is_quiet(tmp_path):
     proc = subprocess.run(" ".join(map(repr, shoal_cmd("scenarios"))) + " | head -2; echo \"rc=${PIPESTATUS[0]}\"",
                           shell=True, executable="/bin/bash", capture_output=True, text=True, timeout=HANG,
-                          cwd=tmp_path)  # fmt: skip
+                          cwd=tmp_path, check=False)  # fmt: skip
     lines = proc.stdout.strip().splitlines()
     assert len(lines) == 3 and lines[-1] in ("rc=0", "rc=141"), proc.stdout  # 0: it had finished writing
     assert proc.stderr == "", proc.stderr
@@ -556,6 +556,6 @@ def test_sigterm_to_a_dask_sweeps_process_group(moment, tmp_path):
     assert not (out / "results.parquet").exists() and not list(out.rglob("*.part"))
     rerun = subprocess.run(shoal_cmd("sweep", str(spec), "--out", str(out), "--workers", "0", "--no-progress",
                                      "--no-report"),
-                           cwd=tmp_path, env=_sweep_env(tmp_path), capture_output=True, text=True, timeout=HANG)  # fmt: skip
+                           cwd=tmp_path, env=_sweep_env(tmp_path), capture_output=True, text=True, timeout=HANG, check=False)  # fmt: skip
     assert rerun.returncode == 0, rerun.stderr
     assert f"({len(parts)} already recorded, skipped)" in rerun.stdout and "40 runs: 40 ok" in rerun.stdout

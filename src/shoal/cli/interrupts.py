@@ -15,7 +15,7 @@ import threading
 
 import typer
 
-from shoal.cli.common import EXIT_BROKEN_PIPE, EXIT_INTERRUPTED, _fail
+from shoal.cli.common import EXIT_BROKEN_PIPE, _fail
 from shoal.errors import EnvironmentProblem, ShoalError, one_line
 
 # -- interruption -------------------------------------------------------------------------------
@@ -153,7 +153,7 @@ def _import_heavy(figures: bool = False) -> None:
     try:
         with _sigint_held():
             import h5netcdf  # noqa: F401
-            import jax  # noqa: F401
+            import jax
 
             import shoal.metrics
             import shoal.runner
@@ -204,12 +204,14 @@ def _interrupted(detail: str = "") -> None:
 
 #: What an operating-system error says about the machine, and what to do (by errno).
 _OS_REMEDIES = {
-    errno.ENAMETOOLONG: ("path too long for the file system", "each name may have at most 255 bytes and a whole "
-                         "path at most 4096 (PATH_MAX): choose a shorter --out"),
+    errno.ENAMETOOLONG: ("path too long for the file system", (
+        "each name may have at most 255 bytes and a whole path at most 4096 (PATH_MAX): choose a shorter --out"
+    )),
     errno.ENOSPC: ("no space left on the device", "free some space or choose an --out on another disk"),
     errno.EDQUOT: ("disk quota exceeded", "free some space or choose an --out on another disk"),
-    errno.EIO: ("input/output error (the disk or the file system failed)", "check the disk, or choose an --out "
-                "on another disk"),
+    errno.EIO: ("input/output error (the disk or the file system failed)", (
+        "check the disk, or choose an --out on another disk"
+    )),
     errno.EROFS: ("read-only file system", "choose a writable --out"),
     errno.EACCES: ("permission denied", "choose a folder you may write, or change its permissions"),
     errno.EPERM: ("operation not permitted", "choose a folder you may write, or change its permissions"),
