@@ -145,11 +145,13 @@ def _view(ds, time, names, dofs, arrays: _Arrays, notes: list[str]) -> dict:
     hi = np.max([np.nanmax(e.reshape(-1, 3), axis=0) for e in extent], axis=0)
     span = float(np.max(hi - lo)) if np.all(np.isfinite(hi - lo)) else 1.0
     span = span if span > 0 else 1.0
-    pad = 0.05 * span
+    pad = np.maximum(0.05 * (hi - lo), 0.5)  # m, each axis by its own extent
+    lo, hi = lo - pad, hi + pad
+    span = float(np.max(hi - lo))
     # The box keeps the run's proportions, except that an axis shorter than MIN_ASPECT of the longest is
     # drawn that long (a formation a few metres deep on a path 60 m wide would be a flat sheet).
-    aspect = np.maximum((hi - lo + 2 * pad) / (span + 2 * pad), MIN_ASPECT)
-    stretched = [ETA_DOFS[k] for k in range(3) if (hi[k] - lo[k] + 2 * pad) / (span + 2 * pad) < MIN_ASPECT]
+    aspect = np.maximum((hi - lo) / span, MIN_ASPECT)
+    stretched = [ETA_DOFS[k] for k in range(3) if (hi[k] - lo[k]) / span < MIN_ASPECT]
     aspect_note = (
         f"The {' and '.join(stretched)} axis is drawn stretched, to {MIN_ASPECT:g} of the longest axis."
         if stretched
@@ -166,7 +168,7 @@ def _view(ds, time, names, dofs, arrays: _Arrays, notes: list[str]) -> dict:
         "edge_names": [f"{names[a]}-{names[b]}" for a, b in edges],
         "edge_error": arrays.add(edge_error, "<f4"),
         "error_scale": error_scale,
-        "range": [[float(lo[k] - pad), float(hi[k] + pad)] for k in range(3)],
+        "range": [[float(lo[k]), float(hi[k])] for k in range(3)],
         "aspect": [float(a) for a in aspect],
         "aspect_note": aspect_note,
         "heading_length": 0.04 * span,
