@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import sys
 import threading
 from pathlib import Path
@@ -711,3 +712,32 @@ def test_an_interrupt_recorded_but_swallowed_stops_the_run_while_compiling(monke
     with pytest.raises(KeyboardInterrupt):
         cli._simulate(sc, show_progress)
     assert fractions == [0.0]
+
+
+FLEET_DOC = {"simulation": {"duration": 1.0, "dt": 0.01, "solver": "rk4", "log_every": 10}, "path": {"type": "line"}}
+
+
+def test_a_negative_zero_spread_draws_as_zero():
+    """-0.0 passes the spread's bound (it equals 0), and NumPy refuses uniform(0.0, -0.0): it is drawn as 0."""
+    starts = [
+        np.asarray(build(validate({**FLEET_DOC, "fleet": {"count": 3, "position_spread": s, "heading_spread": s}}, "t")).x0["eta"])
+        for s in (-0.0, 0.0)
+    ]
+    np.testing.assert_array_equal(starts[0], starts[1])
+
+
+@pytest.mark.parametrize(
+    "fleet, message",
+    [
+        ({"count": 3, "position_spread": 1.7e308}, "fleet.position_spread = 1.7e+308 m is too large to draw from"),
+        ({"count": 3, "heading_spread": 1.7e308}, "fleet.heading_spread = 1.7e+308 rad is too large to draw from"),
+        (
+            {"count": 3, "initial": "uniform_box", "low": [-1.7e308, 0, 0], "high": [1.7e308, 1, 1]},
+            "m are too far apart to draw from",
+        ),
+    ],
+)
+def test_a_spread_numpy_cannot_draw_is_one_line(fleet, message):
+    with pytest.raises(ShoalError, match=re.escape(message)) as info:
+        preflight(validate({**FLEET_DOC, "fleet": fleet}, "t"))
+    assert "\n" not in str(info.value)

@@ -8,6 +8,7 @@ import functools
 import numpy as np
 
 from shoal.control.base import CONTROLLERS
+from shoal.errors import ParameterError
 from shoal.forces.base import FORCES
 from shoal.formation.base import STRATEGIES
 from shoal.formation.strategies import PathFrame, VirtualStructure
@@ -48,6 +49,18 @@ def metric_pairs(scenario, formation) -> tuple:
     return tuple(tuple(int(v) for v in p) for p in spec)
 
 
+#: Largest half-width of a uniform draw NumPy can take (``high - low`` must stay finite).
+MAX_SPREAD = 8e307
+
+
+def _spread(key: str, value: float, unit: str) -> float:
+    """A draw's half-width as NumPy takes it: -0.0 made 0.0, one beyond :data:`MAX_SPREAD` refused."""
+    value = float(value) + 0.0  # -0.0 + 0.0 is 0.0: NumPy refuses uniform(0.0, -0.0)
+    if value > MAX_SPREAD:
+        raise ParameterError(f"{key} = {value:g} {unit} is too large to draw from; give a spread below {MAX_SPREAD:g} {unit}")
+    return value
+
+
 def _initial_poses(scenario, formation) -> tuple[np.ndarray, np.ndarray]:
     """(eta0, nu0), each (N, 6), from [[vehicles]] or the [fleet] generator."""
     if scenario.vehicles is not None:
@@ -59,11 +72,19 @@ def _initial_poses(scenario, formation) -> tuple[np.ndarray, np.ndarray]:
     plan = VirtualStructure(frame=formation.frame, offsets=formation.offsets)
     eta0 = np.array(plan.pose(0.0), dtype=float)
     if fleet.initial == "on_reference":
-        spread = fleet.position_spread
+        spread = _spread("fleet.position_spread", fleet.position_spread, "m")
         eta0[:, :3] += np.asarray(fleet.offset) + rng.uniform(-spread, spread, size=(fleet.count, 3))
     else:
+        with np.errstate(over="ignore"):
+            sides = np.subtract(fleet.high, fleet.low)
+        if not np.all(np.isfinite(sides)):
+            raise ParameterError(
+                f"fleet.low = {list(fleet.low)} and fleet.high = {list(fleet.high)} m are too far apart to draw from; "
+                "give a box whose sides are finite numbers of metres"
+            )
         eta0[:, :3] = rng.uniform(fleet.low, fleet.high, size=(fleet.count, 3))
-    eta0[:, 5] += rng.uniform(-fleet.heading_spread, fleet.heading_spread, size=fleet.count)
+    spread = _spread("fleet.heading_spread", fleet.heading_spread, "rad")
+    eta0[:, 5] += rng.uniform(-spread, spread, size=fleet.count)
     return eta0, np.zeros_like(eta0)
 
 
