@@ -6,6 +6,7 @@ import jax
 import numpy as np
 import pytest
 
+from measure import log_bytes_per_sample
 from shoal.errors import ScenarioError
 from shoal.runner import run
 from shoal.scenario import build, validate
@@ -148,22 +149,6 @@ def test_a_delay_of_too_many_periods_is_refused_before_anything_runs():
         preflight(sc)
 
 
-def _measured_log_bytes(sc) -> float:
-    """Bytes per logged sample a real run of ``sc`` holds, counted from its arrays: the logged
-    states, the outputs derived from them and the Result's time series."""
-    from shoal.runner import logged_outputs, make_result
-    from shoal.sim.engine import simulate
-
-    b = build(sc)
-    traj = simulate(b.system, b.x0, b.system.args, b.settings, names=b.names)
-    outputs = logged_outputs(b.system, traj.t, traj.x)
-    ds = make_result(sc, b, traj.x, outputs, solver=traj.solver, steps=traj.steps, rejected=traj.rejected,
-                     wall_time_s=0.0, compile_time_s=0.0)
-    series = [v.values for v in ds.data_vars.values() if "time" in v.dims]
-    arrays = [*jax.tree_util.tree_leaves(traj.x), *jax.tree_util.tree_leaves(outputs), *series]
-    return sum(np.asarray(a).nbytes for a in arrays) / ds.sizes["time"]
-
-
 def test_the_log_estimate_counts_the_links_and_sensors_state():
     import math
 
@@ -172,7 +157,7 @@ def test_the_log_estimate_counts_the_links_and_sensors_state():
     plain = validate(_doc(duration=1.0), "t")
     linked = validate(_doc(link={"type": "acoustic", "period": 0.5, "delay": 1.2}, duration=1.0), "t")
     for sc in (plain, linked):
-        measured = _measured_log_bytes(sc)
+        measured = log_bytes_per_sample(sc)
         assert sample_sizes(sc).sample_bytes == measured
         assert estimate(sc)["floats"] == math.ceil(measured / (8 * sc.n_vehicles))
     # the link's ring buffer and last messages are counted once per sample, with the rest of the state

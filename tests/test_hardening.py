@@ -14,11 +14,11 @@ import threading
 from pathlib import Path
 from types import SimpleNamespace
 
-import jax
 import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from measure import log_bytes_per_sample
 from shoal import cli, metrics
 from shoal.errors import MESSAGE_LIMIT, DivergenceError, ScenarioError, ShoalError, one_line, short_repr
 from shoal.scenario import build, builtin_names, load, validate
@@ -211,22 +211,6 @@ def _real(n=3, **simulation):
     return validate(doc)
 
 
-def _measured_log_floats(sc) -> float:
-    """float64 values per vehicle and logged sample a real run of ``sc`` holds, counted from its
-    arrays: the logged states, the outputs derived from them and the Result's time series."""
-    from shoal.runner import logged_outputs, make_result
-    from shoal.sim.engine import simulate
-
-    b = build(sc)
-    traj = simulate(b.system, b.x0, b.system.args, b.settings, names=b.names)
-    outputs = logged_outputs(b.system, traj.t, traj.x)
-    ds = make_result(sc, b, traj.x, outputs, solver=traj.solver, steps=traj.steps, rejected=traj.rejected,
-                     wall_time_s=0.0, compile_time_s=0.0)
-    series = [v.values for v in ds.data_vars.values() if "time" in v.dims]
-    arrays = [*jax.tree_util.tree_leaves(traj.x), *jax.tree_util.tree_leaves(outputs), *series]
-    return sum(np.asarray(a).nbytes for a in arrays) / (ds.sizes["time"] * sc.n_vehicles * 8)
-
-
 def test_preflight_accepts_every_builtin():
     for name in builtin_names():
         preflight(load(name))
@@ -253,7 +237,8 @@ def test_preflight_refuses_a_log_beyond_the_memory_budget():
     msg = str(info.value)
     assert "simulation.log_every (now 1)" in msg and "duration (now 100000 s)" in msg and "8 GiB" in msg
     # The floats per vehicle and sample are those a real short run of the same fleet holds.
-    floats = _measured_log_floats(_real(n=3, duration=1.0, dt=0.01, log_every=10))
+    sc3 = _real(n=3, duration=1.0, dt=0.01, log_every=10)
+    floats = log_bytes_per_sample(sc3) / (sc3.n_vehicles * 8)
     assert estimate(sc)["floats"] == math.ceil(floats) and f"x 1000 vehicles x {math.ceil(floats)} floats" in msg
     bytes_needed = (1e7 + 2) * 1000 * math.ceil(floats) * 8
     preflight(sc, memory_budget=int(bytes_needed) + 1)
@@ -268,7 +253,7 @@ def test_the_log_estimate_is_what_a_run_holds(name):
 
     sc = with_overrides(load(name), duration=1.0)
     est = estimate(sc)
-    assert est["floats"] == math.ceil(_measured_log_floats(sc))
+    assert est["floats"] == math.ceil(log_bytes_per_sample(sc) / (sc.n_vehicles * 8))
     assert est["log_bytes"] == est["samples"] * sc.n_vehicles * est["floats"] * 8
 
 

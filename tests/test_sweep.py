@@ -17,6 +17,7 @@ import pytest
 from typer.testing import CliRunner
 
 import shoal
+from measure import log_bytes_per_sample
 from shoal.cli import app
 from shoal.errors import ScenarioError
 from shoal.scenario import validate
@@ -193,21 +194,8 @@ def test_a_batch_stays_within_memory(tmp_path, monkeypatch):
 
     # 2 s / 0.02 s / log_every 5 = 20 intervals: (20 + 2) samples of what a real run logs per sample
     # (its states, the outputs derived from them and the Result's time series, counted from the arrays)
-    import jax
-
-    from shoal.runner import logged_outputs, make_result
-    from shoal.sim.engine import simulate
-
     (tmp_path / "tiny.toml").write_text(TINY.format(duration=2.0))  # the scenario _batches sweeps over
-    sc = shoal.load_scenario(str(tmp_path / "tiny.toml"))
-    b = shoal.build(sc)
-    traj = simulate(b.system, b.x0, b.system.args, b.settings, names=b.names)
-    outputs = logged_outputs(b.system, traj.t, traj.x)
-    ds = make_result(sc, b, traj.x, outputs, solver=traj.solver, steps=traj.steps, rejected=traj.rejected,
-                     wall_time_s=0.0, compile_time_s=0.0)
-    series = [v.values for v in ds.data_vars.values() if "time" in v.dims]
-    arrays = [*jax.tree_util.tree_leaves(traj.x), *jax.tree_util.tree_leaves(outputs), *series]
-    per_run = 22 * sum(np.asarray(a).nbytes for a in arrays) / ds.sizes["time"]
+    per_run = 22 * log_bytes_per_sample(shoal.load_scenario(str(tmp_path / "tiny.toml")))
     monkeypatch.setattr(preflight, "memory_budget_bytes", lambda: int(2 * 2.5 * per_run))  # room for 2.5 runs
     seeds = _batches(tmp_path, '[grid]\n"fleet.seed" = [1, 2, 3, 4, 5, 6, 7]\n', size=8)
     assert [len(b.items) for b in seeds] == [2, 2, 2, 1]
