@@ -121,7 +121,7 @@ def sweep(
         body = text if "name" in tomllib.loads(text) else f"name = {json.dumps(sw.name)}\n" + text
         # Everything that bad input can fail is checked (every run still to do validated and built)
         # before --out is created or written: a sweep that fails here leaves it as it was.
-        plan = plan_sweep(sw, out_dir, batch_size=batch_size)
+        plan = plan_sweep(sw, out_dir, batch_size=batch_size, poll=_checkpoint)  # Ctrl-C heard while planning
         _checkpoint()
         created = _missing_folders(out_dir)
         try:

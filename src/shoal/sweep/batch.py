@@ -275,17 +275,20 @@ class Batch:
     group: str  # the shape key's digest
 
 
-def plan_batches(runs, source: str, batch_size: int, validated: dict | None = None) -> list[Batch]:
+def plan_batches(runs, source: str, batch_size: int, validated: dict | None = None, poll=None) -> list[Batch]:
     """Validate and build every run (a bad value names the run and the key), group the runs by
     :func:`shape_key` and cut each group into batches of at most ``batch_size`` of one size
     (balanced, the last padded), in the order of the runs. A batch is also kept small enough that
-    its logs (the pre-flight's estimate per run) take at most a quarter of this machine's memory."""
+    its logs (the pre-flight's estimate per run) take at most a quarter of this machine's memory.
+    ``poll()``, where given, is called before each run (it may raise to stop: Ctrl-C)."""
     from shoal.scenario import build
     from shoal.scenario.preflight import estimate, memory_budget_bytes
 
     groups: dict = {}
     log_bytes: dict = {}
     for item in runs:
+        if poll is not None:
+            poll()
         sc = _scenario(item, source)
         key = shape_key(build(sc))
         groups.setdefault(key, []).append(item)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from shoal.sweep.batch import plan_batches
 from shoal.sweep.execute import execute
-from shoal.sweep.spec import SweepSpec, expand
+from shoal.sweep.spec import SweepSpec, expand, n_runs
 from shoal.sweep.store import Store
 
 #: Runs per vmapped batch, unless told otherwise.
@@ -53,16 +53,95 @@ class Plan:
     batches: list
 
 
-def plan_sweep(spec: SweepSpec, out: Path, *, batch_size: int = DEFAULT_BATCH_SIZE) -> Plan:
+#: Most runs one sweep plans at once. Planning holds every run's document and validates and builds
+#: each (a few ms a run): a 10^6-run sweep took minutes and gigabytes before its first run.
+#: ``SHOAL_MAX_SWEEP_RUNS`` raises it (to at most spec.MAX_RUNS).
+MAX_PLANNED_RUNS = 100_000
+
+
+def max_planned_runs() -> int:
+    """:data:`MAX_PLANNED_RUNS`, or ``$SHOAL_MAX_SWEEP_RUNS`` where it is set to a whole number."""
+    import os
+
+    text = os.environ.get("SHOAL_MAX_SWEEP_RUNS", "").strip()
+    return int(text) if text.isdigit() and int(text) > 0 else MAX_PLANNED_RUNS
+
+
+def _refuse_large(spec: SweepSpec, n: int, limit: int) -> None:
+    """A one-line refusal of a sweep of ``n`` runs, with what planning and the table would take.
+
+    The times and sizes are measured on the sweep's first run: validating and building it
+    (planning does it for every run), and the pre-flight estimate of its Result (what
+    ``--netcdf`` would write per run). Nothing else is expanded.
+    """
+    import time
+
+    from shoal.errors import ScenarioError, one_line
+    from shoal.scenario.preflight import estimate
+
+    first = _first_run(spec)
+    times = []
+    for _ in range(2):  # the second is what every other run costs (the first also sets up the process)
+        start = time.perf_counter()
+        plan_batches(items_of([first]), spec.source, 1)
+        times.append(time.perf_counter() - start)
+    per_run = times[-1]
+    from shoal.scenario import validate
+
+    netcdf = estimate(validate(first.document, spec.source))["log_bytes"]
+    table = 8 * (len(spec.swept_keys) + 64)  # a row: the swept values and about 64 metric columns
+    raise ScenarioError(
+        one_line(
+            f"{spec.source}: the sweep has {n:,} runs, more than the {limit:,} Shoal plans at once: planning alone "
+            f"(validating and building every run, {per_run * 1e3:.0f} ms each here) would take about "
+            f"{_duration(n * per_run)} before the first run, and the results table about {_size(n * table)} "
+            f"({_size(n * netcdf)} more with --netcdf); split it into sweeps of at most {limit:,} runs (fewer "
+            "grid values, or one sweep per value of a key with [set]), or raise SHOAL_MAX_SWEEP_RUNS"
+        )
+    )
+
+
+def _first_run(spec: SweepSpec):
+    """The sweep's first run alone (its first grid point, design sample and replicate)."""
+    first = dataclasses.replace(
+        spec,
+        grid={k: v[:1] for k, v in spec.grid.items()},
+        sample=None if spec.sample is None else dataclasses.replace(spec.sample, count=1),
+        monte_carlo=None if spec.monte_carlo is None else dataclasses.replace(spec.monte_carlo, count=1),
+    )
+    return expand(first)[0]
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 120:
+        return f"{seconds:.0f} s"
+    if seconds < 7200:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
+def _size(n_bytes: float) -> str:
+    for unit, scale in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if n_bytes >= scale:
+            return f"{n_bytes / scale:.1f} {unit}"
+    return f"{n_bytes:.0f} B"
+
+
+def plan_sweep(spec: SweepSpec, out: Path, *, batch_size: int = DEFAULT_BATCH_SIZE, poll=None) -> Plan:
     """Expand ``spec``, find the runs ``out`` already records, and validate, build and batch the others.
 
     A bad value raises a one-line ScenarioError naming the run and the key. Nothing is created or
-    written: ``out`` is only read (it need not exist).
+    written: ``out`` is only read (it need not exist). A sweep of more than :func:`max_planned_runs`
+    runs is refused before anything is expanded, with what planning it would take. ``poll()`` is
+    called between runs while they are planned (it may raise to stop: Ctrl-C).
     """
+    n, limit = n_runs(spec), max_planned_runs()
+    if n > limit:
+        _refuse_large(spec, n, limit)
     runs = expand(spec)
     done = Store(out, spec.swept_keys).done(runs)
     todo = [r for r in runs if r.index not in done]
-    batches = plan_batches(items_of(todo), spec.source, batch_size)
+    batches = plan_batches(items_of(todo), spec.source, batch_size, poll=poll)
     return Plan(spec=spec, out=Path(out), runs=runs, done=frozenset(done), batches=batches)
 
 
