@@ -36,14 +36,17 @@ def compare(
     sets: Annotated[
         list[str] | None, typer.Option("--set", metavar="KEY=VALUE", help=SET_HELP + " Applies to every scenario.")
     ] = None,
+    report: Annotated[
+        bool, typer.Option(help="Write OUT/report.html: metrics side by side and traces overlaid (see `shoal report`).")
+    ] = True,
 ):
     """Run several scenarios (or one under several strategies or controllers) and compare their metrics.
 
     Prints the metrics side by side and writes OUT/compare.csv, OUT/compare.md,
     OUT/compare.png (trajectories and formation error overlaid), OUT/compare_traces.png
     (tracking error, force and moment), OUT/compare_estimates.png (parameter estimates, when
-    a run has them) and each run's result.nc, metrics.json and scenario.toml under
-    OUT/<run label>/.
+    a run has them), OUT/report.html (interactive, unless --no-report) and each run's result.nc,
+    metrics.json and scenario.toml under OUT/<run label>/.
     """
     with _guard():
         _import_heavy(figures=True)
@@ -70,18 +73,19 @@ def compare(
                         f"{out / label}); compare different scenarios or strategies, or rename one"
                     )
                 )
-            if label in COMPARE_FILES:
+            if label in (*COMPARE_FILES, "report.html"):
                 raise OutputError(f"run '{variants[k].name}' would overwrite {out / label}; rename the scenario")
         stage = _Staging(out)
         staging = stage.open()
         try:
-            results, all_metrics, files = [], [], []
+            results, all_metrics, files, texts = [], [], [], []
             for k, (sc, label) in enumerate(zip(variants, labels, strict=True)):
                 try:
                     ds = _simulate(sc, True)
                     m = metrics_mod.compute(ds)
                     _checkpoint()
-                    files += [f"{label}/{f}" for f in _stage_result(staging / label, sc, ds, m, to_toml(sc))]
+                    texts.append(to_toml(sc))
+                    files += [f"{label}/{f}" for f in _stage_result(staging / label, sc, ds, m, texts[-1])]
                 except ShoalError as exc:
                     raise exc.__class__(
                         f"run '{label}' ({k + 1} of {len(variants)}): {exc}; nothing was written"
@@ -91,7 +95,11 @@ def compare(
             rows = cmp.table_rows(labels, all_metrics)
             written = _write_comparison(staging, rows, results, labels)
             files += written
-            replaced, removed = stage.publish(files, stale=[f for f in COMPARE_FILES if f not in written])
+            if report:
+                files.append(_stage_report(staging, rows, results, labels, texts))
+            # an older comparison's report.html goes with it, so a --no-report comparison leaves none that lies
+            stale = [f for f in (*COMPARE_FILES, "report.html") if f not in files]
+            replaced, removed = stage.publish(files, stale=stale)
         except BaseException:
             stage.discard()
             raise
@@ -123,3 +131,16 @@ def _write_comparison(out_dir: Path, rows, results, labels) -> list[str]:
         raise OutputError(f"cannot write the comparison: {exc.strerror or exc}") from None
     _checkpoint()
     return [name for name in COMPARE_FILES if name != "compare_estimates.png" or estimates is not None]
+
+
+def _stage_report(folder: Path, rows, results, labels, scenarios) -> str:
+    """Write the comparison's report.html into the staging ``folder``; returns its name."""
+    from shoal.report import REPORT_FILE
+    from shoal.report.charts import render_comparison
+
+    try:
+        (folder / REPORT_FILE).write_text(render_comparison(rows, results, labels, scenarios), encoding="utf-8")
+    except OSError as exc:
+        raise OutputError(f"cannot write the report: {exc.strerror or exc}") from None
+    _checkpoint()
+    return REPORT_FILE

@@ -26,6 +26,10 @@ from shoal.errors import OutputError, ParameterError
 REPORT_FILE = "report.html"
 #: What ``shoal report`` reads from an output folder.
 RUN_INPUTS = ("result.nc", "metrics.json", "scenario.toml")
+#: The file that marks an output folder of ``shoal compare`` (its table; each run in ``<label>/``).
+COMPARE_TABLE = "compare.csv"
+#: The file that marks an output folder of ``shoal sweep``.
+SWEEP_TABLE = "results.parquet"
 
 
 @lru_cache(maxsize=1)
@@ -90,8 +94,8 @@ def metric_rows(metrics: dict, prefix: str = "") -> list[tuple[str, str]]:
 
 
 def _date(run_date: _dt.datetime | None) -> str:
-    when = run_date or _dt.datetime.now(_dt.timezone.utc)
-    return when.astimezone(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M:%S UTC")
+    when = run_date or _dt.datetime.now(_dt.UTC)
+    return when.astimezone(_dt.UTC).strftime("%Y-%m-%d %H:%M:%S UTC")
 
 
 def render_run(ds, metrics: dict, scenario_toml: str, *, run_date: _dt.datetime | None = None) -> str:
@@ -186,7 +190,10 @@ def read_run(folder) -> tuple[object, dict, str, _dt.datetime]:
         raise ParameterError(f"{folder} is not a folder: give the output folder of `shoal run`")
     missing = [n for n in RUN_INPUTS if not (folder / n).is_file()]
     if missing:
-        raise ParameterError(f"{folder} has no {', '.join(missing)}: not a finished output folder of `shoal run`")
+        raise ParameterError(
+            f"{folder} has no {', '.join(missing)}: not a finished output folder of `shoal run` (nor of "
+            f"`shoal compare`, no {COMPARE_TABLE}, nor of `shoal sweep`, no {SWEEP_TABLE})"
+        )
     try:
         ds = result_mod.load(folder / "result.nc")
     except (OSError, ValueError) as exc:
@@ -201,20 +208,81 @@ def read_run(folder) -> tuple[object, dict, str, _dt.datetime]:
         scenario = (folder / "scenario.toml").read_text(encoding="utf-8")
     except (OSError, ValueError) as exc:
         raise ParameterError(f"cannot read {folder / 'scenario.toml'}: {exc}") from None
-    when = _dt.datetime.fromtimestamp((folder / "result.nc").stat().st_mtime, _dt.timezone.utc)
+    when = _dt.datetime.fromtimestamp((folder / "result.nc").stat().st_mtime, _dt.UTC)
     return ds, metrics, scenario, when
 
 
-def write_report(folder, out=None) -> Path:
-    """Write the report of the finished output folder ``folder`` of ``shoal run`` to ``out`` (default
-    ``folder/report.html``), atomically; returns its path."""
+def read_comparison(folder) -> tuple[list[list[str]], list, list[str], list[str], _dt.datetime]:
+    """``(table rows, Results, labels, scenario texts, date)`` of a finished ``shoal compare`` output folder:
+    the labels are ``compare.csv``'s columns, each run read from ``<label>/``; the date is when
+    ``compare.csv`` was written. Raises :class:`~shoal.errors.ParameterError` naming what is missing."""
+    import csv
+
+    from shoal.sim import result as result_mod
+
+    folder = Path(folder)
+    table = folder / COMPARE_TABLE
+    try:
+        rows = list(csv.reader(table.read_text(encoding="utf-8").splitlines()))
+    except (OSError, ValueError, csv.Error) as exc:
+        raise ParameterError(f"cannot read {table}: {exc}") from None
+    if len(rows) < 2 or len(rows[0]) < 2 or rows[0][0] != "metric" or any(len(r) != len(rows[0]) for r in rows):
+        raise ParameterError(f"{table} is not a table of `shoal compare`: run `shoal compare` again")
+    labels = rows[0][1:]
+    results, scenarios = [], []
+    for label in labels:
+        run = folder / label
+        if Path(label).name != label or not (run / "result.nc").is_file():
+            raise ParameterError(f"{folder} has no {label}/result.nc for the column {label!r} of {COMPARE_TABLE}; "
+                                 "run `shoal compare` again")
+        try:
+            results.append(result_mod.load(run / "result.nc"))
+        except (OSError, ValueError) as exc:
+            raise ParameterError(f"cannot read {run / 'result.nc'}: {exc}") from None
+        try:
+            scenarios.append((run / "scenario.toml").read_text(encoding="utf-8"))
+        except OSError:
+            scenarios.append("")
+    when = _dt.datetime.fromtimestamp(table.stat().st_mtime, _dt.UTC)
+    return rows, results, labels, scenarios, when
+
+
+def folder_kind(folder) -> str:
+    """``"comparison"``, ``"sweep"`` or ``"run"``: which command wrote the output folder ``folder``."""
+    folder = Path(folder)
+    if (folder / COMPARE_TABLE).is_file():
+        return "comparison"
+    return "run"
+
+
+def render_folder(folder) -> str:
+    """The report of the output folder ``folder`` of ``shoal run``, ``shoal compare`` or ``shoal sweep``."""
+    kind = folder_kind(folder)
+    if kind == "comparison":
+        from shoal.report.charts import render_comparison
+
+        rows, results, labels, scenarios, when = read_comparison(folder)
+        return render_comparison(rows, results, labels, scenarios, run_date=when)
+    ds, metrics, scenario, when = read_run(folder)
+    return render_run(ds, metrics, scenario, run_date=when)
+
+
+def write_text_atomic(path: Path, text: str) -> Path:
+    """Write ``text`` to ``path`` atomically; a one-line :class:`~shoal.errors.OutputError` if it cannot."""
     from shoal.files import write_atomic
 
-    ds, metrics, scenario, when = read_run(folder)
-    text = render_run(ds, metrics, scenario, run_date=when)
-    path = Path(out) if out is not None else Path(folder) / REPORT_FILE
     try:
         write_atomic(path, lambda p: Path(p).write_text(text, encoding="utf-8"))
     except OSError as exc:
         raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
     return path
+
+
+def write_report(folder, out=None) -> Path:
+    """Write the report of the finished output folder ``folder`` of ``shoal run``, ``shoal compare`` or
+    ``shoal sweep`` (:func:`folder_kind`) to ``out`` (default ``folder/report.html``), atomically; returns
+    its path."""
+    if not Path(folder).is_dir():
+        raise ParameterError(f"{folder} is not a folder: give the output folder of `shoal run`, `compare` or `sweep`")
+    text = render_folder(folder)
+    return write_text_atomic(Path(out) if out is not None else Path(folder) / REPORT_FILE, text)
