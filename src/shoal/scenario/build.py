@@ -7,16 +7,15 @@ import functools
 
 import numpy as np
 
-from shoal.control.base import CONTROLLERS
 from shoal.errors import ParameterError
 from shoal.forces.base import FORCES
 from shoal.formation.base import STRATEGIES
 from shoal.formation.strategies import PathFrame, VirtualStructure
 from shoal.kinematics import Kinematics
 from shoal.scenario.preflight import preflight, take_assembled
+from shoal.scenario.schema import plant_and_controller
 from shoal.sim.engine import SolverSettings
 from shoal.sim.system import ClosedLoop, stays_level
-from shoal.vehicles.base import MODELS
 
 
 @dataclasses.dataclass(frozen=True)
@@ -135,9 +134,7 @@ class Assembled:
 def assemble(scenario) -> Assembled:
     """The closed loop of ``scenario`` with its initial state's parts, unchecked: :func:`build`
     runs :func:`shoal.scenario.preflight.preflight` first, which calls this."""
-    model = MODELS[scenario.model.name].from_config(scenario.model)
-    params = model.stack_params(scenario.vehicle_model_configs())
-    controller = CONTROLLERS[scenario.controller.name].from_config(scenario.controller, model)
+    model, params, controller, controller_state = plant_and_controller(scenario)  # built once, validation's
     formation = build_formation(scenario)
     forces = tuple(getattr(scenario, name) for name in FORCES.names() if getattr(scenario, name).enabled)
     eta0, nu0 = _initial_poses(scenario, formation)
@@ -157,7 +154,6 @@ def assemble(scenario) -> Assembled:
         dt=scenario.simulation.dt,
     )
     seeds = {"sensing": getattr(scenario.sensing, "seed", 0), "links": getattr(scenario.communication, "seed", 0)}
-    controller_state = controller.init_state(params, n, scenario.vehicle_initial())
     return Assembled(system, eta0, nu0, controller_state, seeds, formation)
 
 

@@ -230,10 +230,7 @@ class ScenarioBase(_Strict):
         declared = getattr(self.controller, "output", None) or getattr(CONTROLLERS[self.controller.name], "output", None)
         if isinstance(declared, str) and declared != demand:
             _refuse_controller_for(self, declared, demand)
-        model = MODELS[self.model.name].from_config(self.model)
-        params = model.stack_params(self.vehicle_model_configs())
-        controller = CONTROLLERS[self.controller.name].from_config(self.controller, model)
-        controller.init_state(params, n, self.vehicle_initial())
+        controller = plant_and_controller(self)[2]
         if controller.output != demand:
             _refuse_controller_for(self, controller.output, demand)
         _check_sampling_of(self)
@@ -245,6 +242,39 @@ class ScenarioBase(_Strict):
                     f"'{self.actuators.type}' takes {_demand_words(demand)}; set {on[0]}.enabled = false"
                 )
         return self
+
+
+#: The plants and controllers built lately, by what they are built from (:func:`plant_and_controller`).
+_PARTS: collections.OrderedDict = collections.OrderedDict()
+_PARTS_KEPT = 8
+
+
+def plant_and_controller(scenario):
+    """``(model, params, controller, controller_state)`` of ``scenario``, built once.
+
+    Validation checks that the model and the controller fit together (a gain vector's length, an
+    initial estimate's) by building them; the builder needs the same objects. They are kept by a
+    fingerprint of what they are built from (``[model]``, the vehicles' overrides, ``[controller]``
+    and the vehicles' initial-state keys), so that a scenario validated again with another
+    ``[simulation]`` (``--duration``), and the build that follows, reuse them: each is built once
+    per distinct table. They are immutable, so sharing them is safe.
+    """
+    from shoal.pytree import fingerprint
+
+    n = scenario.n_vehicles
+    configs, initial = scenario.vehicle_model_configs(), scenario.vehicle_initial()
+    key = fingerprint((scenario.model, configs, scenario.controller, initial, n))
+    if key in _PARTS:
+        _PARTS.move_to_end(key)
+        return _PARTS[key]
+    model = MODELS[scenario.model.name].from_config(scenario.model)
+    params = model.stack_params(configs)
+    controller = CONTROLLERS[scenario.controller.name].from_config(scenario.controller, model)
+    state = controller.init_state(params, n, initial)
+    _PARTS[key] = (model, params, controller, state)
+    while len(_PARTS) > _PARTS_KEPT:
+        _PARTS.popitem(last=False)
+    return _PARTS[key]
 
 
 def _check_sampling_of(scenario) -> None:
