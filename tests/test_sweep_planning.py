@@ -70,3 +70,27 @@ def test_planning_polls_before_every_run_so_ctrl_c_is_heard(tmp_path):
     assert len(calls) == 3  # stopped at the third run, not after the tenth
     plan = driver.plan_sweep(spec, tmp_path / "out", poll=lambda: calls.append(1))
     assert len(calls) == 3 + 10 and len(plan.runs) == 10
+
+
+def test_a_report_drawn_from_the_same_table_is_kept(tmp_path, monkeypatch):
+    """A resumed sweep with nothing to run keeps its report (drawing it was most of the resume's
+    time); a missing figure or another table draws it again."""
+    from shoal.sweep import report
+
+    spec = _spec(tmp_path, HUGE.replace("runs = 100000", "runs = 1").replace(
+        '[0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0]', "[0.4, 0.6]"))  # 2 runs of 2 s
+    table = driver.run_sweep(spec, tmp_path / "out", workers=0).table
+    drawn = []
+    original = report.draw
+    monkeypatch.setattr(report, "draw", lambda *a, **k: drawn.append(1) or original(*a, **k))
+    folder = tmp_path / "report"
+    folder.mkdir()
+    keys = spec.swept_keys
+    first = report.write_report(table, keys, "s", folder)
+    assert report.write_report(table, keys, "s", folder) == first and len(drawn) == 1
+    figure = next(f for f in first if f.endswith(".png"))
+    (folder / figure).unlink()
+    report.write_report(table, keys, "s", folder)
+    assert len(drawn) == 2 and (folder / figure).is_file()
+    report.write_report(table.slice(0, 1), keys, "s", folder)  # another table: one run fewer
+    assert len(drawn) == 3

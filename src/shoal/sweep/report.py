@@ -185,12 +185,45 @@ def summary_markdown(table, keys: list[str], name: str, figures: list[str]) -> s
     return "\n".join(lines) + "\n"
 
 
+#: The file in the report folder that records what the report was drawn from (:func:`write_report`).
+DIGEST_FILE = ".drawn-from"
+
+
+def _digest(table, keys: list[str], name: str) -> str:
+    """A content hash of what the report is drawn from: the table (its Arrow stream), the keys, the name."""
+    import hashlib
+
+    import pyarrow as pa
+
+    sink = pa.BufferOutputStream()
+    with pa.ipc.new_stream(sink, table.schema) as writer:
+        writer.write_table(table)
+    h = hashlib.sha256(sink.getvalue().to_pybytes())
+    h.update(json.dumps([keys, name]).encode("utf-8"))
+    return h.hexdigest()
+
+
 def write_report(table, keys: list[str], name: str, folder: Path) -> list[str]:
-    """Draw the figures and write ``summary.md`` into ``folder``; return the files written."""
+    """Draw the figures and write ``summary.md`` into ``folder``; return the report's files.
+
+    A report already drawn from the same table, keys and name (a resumed sweep with nothing left
+    to run) is kept as it is, if every file it lists is there: drawing the figures again took most
+    of such a resume's time.
+    """
+    digest = _digest(table, keys, name)
+    record = folder / DIGEST_FILE
+    try:
+        drawn = json.loads(record.read_text(encoding="utf-8"))
+        if drawn.get("digest") == digest and all((folder / f).is_file() for f in drawn.get("files", [])):
+            return list(drawn["files"])
+    except (OSError, ValueError, AttributeError, TypeError):
+        pass  # no record, or one this code cannot read: draw the report
     figures = draw(table, keys, folder)
     text = summary_markdown(table, keys, name, figures)
     write_atomic(folder / "summary.md", lambda p: p.write_text(text, encoding="utf-8"))
-    return [*figures, "summary.md"]
+    files = [*figures, "summary.md"]
+    write_atomic(record, lambda p: p.write_text(json.dumps({"digest": digest, "files": files}), encoding="utf-8"))
+    return files
 
 
 __all__ = ["draw", "summary_markdown", "write_report"]
