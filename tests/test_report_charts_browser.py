@@ -63,3 +63,18 @@ def test_comparison_report_draws_in_a_browser(browser, compare_report):  # noqa:
         "return document.getElementById('fig-traces')._fullData.map(function (t) { return t.line.color; })"
     )
     assert len(set(colours)) == 2
+
+
+def test_sweep_report_draws_in_a_browser(browser, tmp_path):  # noqa: F811
+    import pyarrow.parquet as pq
+    from test_report_sweep import synthetic_table
+
+    folder = tmp_path / "sweep"
+    folder.mkdir()
+    pq.write_table(synthetic_table(), folder / "results.parquet")
+    res = invoke("report", folder)
+    assert res.exit_code == 0, res.output
+    check_page(browser, folder / "report.html", ["fig-vs-0", "fig-vs-4", "fig-distributions"])
+    # a box per grid value, drawn: 3 gains in each of the 2 metrics' panels
+    boxes = browser.execute_script("return document.getElementById('fig-vs-0').querySelectorAll('path.box').length")
+    assert boxes == 3 * 2

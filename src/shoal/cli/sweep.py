@@ -17,7 +17,7 @@ from shoal.cli.progress import _sweep_progress
 from shoal.errors import OutputError, ShoalError, one_line
 
 #: What ``shoal sweep`` writes besides its parts and runs (``shoal.sweep.store``).
-SWEEP_FILES = ("sweep.toml", "results.parquet", "report/")
+SWEEP_FILES = ("sweep.toml", "results.parquet", "report.html", "report/")
 
 
 def _refuse_other_sweep(out: Path, name: str, force: bool) -> None:
@@ -87,7 +87,9 @@ def sweep(
     ] = None,
     batch_size: Annotated[int, typer.Option(min=1, help="Most runs in one vmapped batch.")] = 32,
     netcdf: Annotated[bool, typer.Option(help="Also write each run's result.nc under OUT/runs/<run id>/.")] = False,
-    report: Annotated[bool, typer.Option(help="Write OUT/report/ (figures and summary.md).")] = True,
+    report: Annotated[
+        bool, typer.Option(help="Write OUT/report.html (interactive, see `shoal report`) and OUT/report/ (figures, summary.md).")
+    ] = True,
     progress: Annotated[bool, typer.Option(help="Show a progress bar (runs, runs/s, ETA).")] = True,
     force: Annotated[bool, typer.Option(help="Use an --out that holds another sweep.")] = False,
 ):
@@ -147,16 +149,25 @@ def sweep(
             raise
         files = []
         if report:
+            from shoal.report.page import REPORT_FILE, write_text_atomic
+            from shoal.report.sweep import render_sweep
             from shoal.sweep.report import write_report
 
+            page = render_sweep(outcome.table, sw.swept_keys, sw.name, header + body)
             with _deferred():
                 files = write_report(outcome.table, sw.swept_keys, sw.name, out_dir / "report")
+                write_text_atomic(out_dir / REPORT_FILE, page)
             _checkpoint()
+        elif (out_dir / "report.html").is_file():
+            # an older report.html would show fewer runs than the table now holds
+            with _deferred():
+                (out_dir / "report.html").unlink(missing_ok=True)
+            _say(f"removed {out_dir / 'report.html'} (--no-report)")
         counts = ", ".join(f"{n} {s}" for s, n in outcome.counts.items()) or "none"
         skipped = f" ({outcome.skipped} already recorded, skipped)" if outcome.skipped else ""
         _say(f"{outcome.total} runs: {counts}{skipped}; table {out_dir / 'results.parquet'}")
         if files:
-            _say(f"report: {out_dir / 'report' / 'summary.md'} and {len(files) - 1} figures")
+            _say(f"report: {out_dir / 'report.html'}, {out_dir / 'report' / 'summary.md'} and {len(files) - 1} figures")
         if outcome.lost:
             raise ShoalError(
                 one_line(

@@ -252,6 +252,8 @@ def folder_kind(folder) -> str:
     folder = Path(folder)
     if (folder / COMPARE_TABLE).is_file():
         return "comparison"
+    if (folder / SWEEP_TABLE).is_file():
+        return "sweep"
     return "run"
 
 
@@ -263,6 +265,10 @@ def render_folder(folder) -> str:
 
         rows, results, labels, scenarios, when = read_comparison(folder)
         return render_comparison(rows, results, labels, scenarios, run_date=when)
+    if kind == "sweep":
+        from shoal.report.sweep import read_sweep, render_sweep
+
+        return render_sweep(*read_sweep(folder))
     ds, metrics, scenario, when = read_run(folder)
     return render_run(ds, metrics, scenario, run_date=when)
 
