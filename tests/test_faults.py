@@ -559,3 +559,52 @@ def test_sigterm_to_a_dask_sweeps_process_group(moment, tmp_path):
                            cwd=tmp_path, env=_sweep_env(tmp_path), capture_output=True, text=True, timeout=HANG, check=False)  # fmt: skip
     assert rerun.returncode == 0, rerun.stderr
     assert f"({len(parts)} already recorded, skipped)" in rerun.stdout and "40 runs: 40 ok" in rerun.stdout
+
+
+# -- extreme but valid starts -----------------------------------------------------------------------
+
+FAR_START = "vehicles.0.eta0=[999000.0, 11.5, 9.0, 0.0, 0.0, 1.2]"  # 1e6 m off, inside divergence_bound
+NOISY = 'sensing={type="noisy", position_std=1e6}'
+
+
+@pytest.mark.parametrize(
+    ("setting", "cause", "remedy"),
+    [
+        (FAR_START, "AUV1: it starts 9.99e+05 m from its reference", "start AUV1 nearer its reference (vehicles.0"),
+        (NOISY, "AUV1: its measured position is", "lower sensing.position_std"),
+    ],
+)
+def test_a_start_the_adaptive_solver_cannot_follow_is_refused_before_any_step(
+    setting, cause, remedy, tmp_path, monkeypatch
+):
+    """Tsit5 spent its 2e6 max_steps before t = 0.1 s on these (25-55 s) and blamed rtol/atol: now
+    the pre-flight check refuses them, naming the vehicle and the quantity, and nothing integrates."""
+    import shoal.runner
+
+    steps = []
+    monkeypatch.setattr(shoal.runner, "simulate", lambda *a, **k: steps.append(1))
+    out = tmp_path / "out"
+    res = runner.invoke(cli.app, ["run", "paper", "--out", str(out), "--no-progress", "--no-figures", "--set", setting])
+    assert res.exit_code == 1
+    line = _one_error_line(res.output)
+    assert line.startswith(f"error: {cause}"), line
+    assert "the closed loop changes its velocity at" in line and "simulation.divergence_bound = 1e+06 m/s" in line
+    assert remedy in line and "rtol" not in line, line
+    assert steps == [] and not out.exists()
+
+
+def test_the_start_check_passes_a_far_start_the_solver_follows():
+    """100 m off, AUV1 reaches the bound at its initial rate in 0.025 s (above MIN_TIME_TO_BOUND), and
+    tsit5 runs it (13 002 steps over 5 s); 1000 m off, in 2.5e-4 s, and it does not: the line is between."""
+    from shoal.cli.overrides import with_sets
+    from shoal.errors import ScenarioError
+    from shoal.scenario import load
+    from shoal.scenario.preflight import MIN_TIME_TO_BOUND, preflight
+
+    paper = load("paper")
+    preflight(with_sets(paper, ["vehicles.0.eta0=[100.0, 11.5, 9.0, 0.0, 0.0, 1.2]"]))
+    with pytest.raises(ScenarioError, match=r"reaches simulation.divergence_bound = 1e\+06 m/s in 0.000247 s"):
+        preflight(with_sets(paper, ["vehicles.0.eta0=[1000.0, 11.5, 9.0, 0.0, 0.0, 1.2]"]))
+    assert MIN_TIME_TO_BOUND == 1e-3
+    # rk4 has no step-size control to collapse: its own stability check and divergence test apply
+    preflight(with_sets(paper, [FAR_START, "simulation.solver=rk4", "simulation.dt=0.001"]))

@@ -49,6 +49,13 @@ MIN_TOLERANCE = 1e-13
 FALLBACK_BUDGET_BYTES = 8 << 30
 #: Most vehicle pairs ``formation.pairs = "all"`` may name.
 MAX_METRIC_PAIRS = 10**6
+#: Shortest time (s) in which the closed loop's rates at t = 0 may carry a vehicle's position or
+#: velocity to ``simulation.divergence_bound`` under an adaptive solver (:func:`check_start`).
+#: Measured on the paper's run (tsit5, rtol = atol = 1e-8): AUV1 started 100 m off reaches the
+#: bound at its initial acceleration (4e7 m/s^2) in 0.025 s and runs (13 002 steps over 5 s);
+#: 1000 m off, in 2.5e-4 s (4e9 m/s^2), and the solver spends its whole max_steps (2e6, about 25 s)
+#: before t = 0.1 s, as it does 1e6 m off (4e15 m/s^2) or under 1e6 m of position noise.
+MIN_TIME_TO_BOUND = 1e-3
 
 
 def memory_budget_bytes() -> int:
@@ -298,3 +305,93 @@ def preflight(scenario, *, memory_budget: int | None = None, built=None) -> None
             f"memory budget; raise simulation.log_every (now {sim.log_every}) or shorten simulation.duration "
             f"(now {sim.duration:g} s)"
         )
+    if sim.method.adaptive:
+        check_start(scenario, built)
+
+
+_QUANTITIES = {"eta": ("position", "m", "m/s"), "nu": ("velocity", "m/s", "m/s^2")}
+
+
+def _start_rates(system, x0):
+    """Per vehicle of closed loop ``system`` at t = 0: the time (s) until its rates carry a
+    position or velocity to the divergence bound (``(1 - |x| w) / (|dx/dt| w)`` over the entries
+    :meth:`~shoal.sim.loop_health.Health.monitor_scale` weighs), which quantity (an index into
+    ``_QUANTITIES``), its rate, its distance from the reference and its measured distance."""
+    import jax.numpy as jnp
+
+    from shoal.sim.solvers import apply_initial_update
+
+    x = apply_initial_update(system, x0, 0.0)  # the sensors' samples at t = 0, as the engine starts
+    f = system.vector_field(0.0, x, None)
+    w = system.monitor_scale(x)
+    times, rates = [], []
+    for key in _QUANTITIES:
+        n = x[key].shape[0]
+        level = jnp.reshape(jnp.abs(x[key]) * w[key], (n, -1))
+        speed = jnp.reshape(jnp.abs(f[key]) * w[key], (n, -1))
+        t = jnp.where(speed > 0, jnp.maximum(1.0 - level, 0.0) / jnp.where(speed > 0, speed, 1.0), jnp.inf)
+        j = jnp.argmin(t, axis=1)
+        times.append(jnp.take_along_axis(t, j[:, None], 1)[:, 0])
+        rates.append(jnp.take_along_axis(jnp.reshape(jnp.abs(f[key]), (n, -1)), j[:, None], 1)[:, 0])
+    times, rates = jnp.stack(times), jnp.stack(rates)
+    which = jnp.argmin(times, axis=0)
+    out = system.outputs(0.0, x)
+    seen = out.get("eta_meas", x["eta"])
+    ref = out["eta_ref"]
+    off = jnp.linalg.norm(x["eta"][:, :3] - ref[:, :3], axis=-1)
+    seen_off = jnp.linalg.norm(seen[:, :3] - ref[:, :3], axis=-1)
+    pick = lambda a: jnp.take_along_axis(a, which[None], 0)[0]
+    return pick(times), which, pick(rates), off, seen_off
+
+
+_START_RATES = None
+
+
+def check_start(scenario, built=None) -> None:
+    """Refuse a start the adaptive solver cannot follow: a vehicle whose position or velocity the
+    closed loop's rates at t = 0 carry to ``simulation.divergence_bound`` in less than
+    :data:`MIN_TIME_TO_BOUND` (a vehicle far from its reference, or a measurement far from the
+    vehicle, under these gains). The solver would shrink its steps to follow it and spend all of
+    ``max_steps`` in the first instants, then blame the tolerances. One compiled evaluation of the
+    vector field (its numbers are arguments: a sweep compiles it once per structure)."""
+    import jax
+    import numpy as np
+
+    global _START_RATES
+    if built is None:
+        built = _recall(_ASSEMBLED, scenario)
+        if built is None:  # sized earlier, its loop handed over: assemble it again, for the build
+            from shoal.scenario.build import assemble
+
+            built = assemble(scenario)
+            _remember(_ASSEMBLED, _ASSEMBLED_KEPT, scenario, built)
+    if _START_RATES is None:
+        _START_RATES = jax.jit(_start_rates)
+    sim = scenario.simulation
+    times, which, rates, off, seen_off = (np.asarray(a) for a in _START_RATES(built.system, built.x0))
+    k = int(np.argmin(np.where(np.isnan(times), -np.inf, times)))
+    if not times[k] < MIN_TIME_TO_BOUND:
+        return
+    _recall(_ASSEMBLED, scenario, take=True)  # refused: the loop assembled for it is not kept
+    name, unit, rate_unit = list(_QUANTITIES.values())[int(which[k])]
+    names = getattr(scenario, "vehicle_names", ())
+    who = names[k] if k < len(names) else f"vehicle {k + 1}"
+    vehicles = getattr(scenario, "vehicles", None) or []
+    key = f"vehicles.{k}.eta0" if k < len(vehicles) else "the fleet's start ([fleet])"
+    sensing = getattr(scenario, "sensing", None)
+    noisy = seen_off[k] > 10 * off[k] and getattr(sensing, "position_std", None) is not None
+    if noisy:
+        cause = (
+            f"its measured position is {seen_off[k]:.3g} m from its reference (it is {off[k]:.3g} m), "
+            f"with sensing.position_std = {sensing.position_std:g} m"
+        )
+        remedy = "lower sensing.position_std (and the other sensing noise levels)"
+    else:
+        cause = f"it starts {off[k]:.3g} m from its reference"
+        remedy = f"start {who} nearer its reference ({key})"
+    raise ScenarioError(
+        f"{who}: {cause}, and at t = 0 the closed loop changes its {name} at {rates[k]:.3g} {rate_unit}, "
+        f"which reaches simulation.divergence_bound = {sim.divergence_bound:g} {unit} in {times[k]:.3g} s, "
+        f"sooner than the {MIN_TIME_TO_BOUND:g} s the {sim.solver} solver can follow within max_steps; "
+        f"{remedy}, or use gentler gains, or actuator limits ([actuators])"
+    )
