@@ -4,9 +4,9 @@ its command."""
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
-import time
 
 import pytest
 from test_plots import synthetic
@@ -74,10 +74,14 @@ def test_the_worker_needs_neither_jax_nor_xarray_and_ends_with_its_input():
 
 
 def test_stop_ends_the_worker_at_once():
+    """stop() kills the worker whatever it is doing (here still importing matplotlib) and reaps it: it
+    ends by SIGKILL, not by finishing its work or reading its input to the end, so nothing waits on it."""
     worker = worker_mod.start(check_load=False)
-    started = time.perf_counter()
+    assert worker._process.poll() is None  # busy, not yet waiting for work
     worker.stop()
-    assert worker._process.returncode is not None and time.perf_counter() - started < 5.0
+    assert worker._process.returncode == -signal.SIGKILL
+    worker.stop()  # safe again: nothing left to end
+    assert worker._process.returncode == -signal.SIGKILL and worker._process.stdin.closed
 
 
 @pytest.mark.parametrize(
