@@ -39,6 +39,7 @@ from shoal.cli import compare as _compare_command
 from shoal.cli import bench as _bench_command
 from shoal.cli import sweep as _sweep_command
 from shoal.cli import report as _report_command
+from shoal.cli import export as _export_command
 
 # isort: on
 from shoal.cli.common import (
