@@ -8,7 +8,6 @@ The process and simulation checks are marked ``slow``.
 
 from __future__ import annotations
 
-import math
 import os
 import signal
 import subprocess
@@ -344,15 +343,12 @@ def _interrupt(work: Path, delay: float, duration: float, timeout: float = 240.0
         text=True,
     )  # fmt: skip
     time.sleep(delay)
-    sent = time.perf_counter()
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=timeout)
-    took = time.perf_counter() - sent
+    _, err = proc.communicate(timeout=timeout)  # only so that a hang fails the test
     assert proc.returncode == 130, (delay, proc.returncode, err[-2000:])
     assert err.strip().splitlines()[-1] == "interrupted", err[-2000:]
     assert "Traceback" not in err and "Exception ignored" not in err, err[-2000:]
     assert snapshot(work) == before, "--out or the working directory changed"
-    return took
 
 
 @pytest.mark.slow
@@ -362,14 +358,12 @@ def test_sigint_on_a_real_run(moment, tmp_path):
 
     The moments are timed from the measured import time: just after the imports (loading and
     building), a second later (compiling), and well into a run that integrates for many seconds.
+    A run that did not notice the interrupt would finish its 20000 s and write --out (exit 0);
+    how soon it stops is the machine's speed, measured in benchmarks/bench_interrupt.py.
     """
     start = _import_seconds()
     delay = {"loading": start + 0.3, "compiling": start + 1.5, "integrating": start + 8.0}[moment]
-    took = _interrupt(tmp_path, delay, duration=20000.0)  # about 20 s of integration, on both cores
-    # The engine compiles on a worker thread while the main thread waits in 0.1 s slices, and
-    # integrates in chunks of a fraction of a second, noticing Ctrl-C between them; the CLI
-    # holds the interrupt only across imports and the swap-in.
-    assert math.isfinite(took) and took < 5.0, took
+    _interrupt(tmp_path, delay, duration=20000.0)  # about 20 s of integration, on both cores
 
 
 @pytest.mark.slow

@@ -632,15 +632,13 @@ def test_ctrl_c_stops_a_sweep_with_one_line_and_keeps_finished_batches(tmp_path)
     children = psutil.Process(proc.pid).children(recursive=True)
     assert len(children) >= 2  # the cluster's worker processes
     os.killpg(proc.pid, signal.SIGINT)
-    start = time.monotonic()
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=60)  # only so that a hang fails the test
     assert proc.returncode == 130 and err.strip().splitlines() == ["interrupted"], err
-    assert time.monotonic() - start < 20
     _, alive = psutil.wait_procs(children, timeout=10)
     assert not alive
     assert not (out / "results.parquet").exists() and not list(out.rglob("*.part"))
     parts = list((out / "parts").glob("part-*.parquet"))
-    assert parts
+    assert 0 < len(parts) < 40  # stopped part-way: the 40 one-run batches did not all run
     import pyarrow.parquet as pq
 
     assert all(pq.read_table(p).num_rows == 1 for p in parts)  # every part complete
