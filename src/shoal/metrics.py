@@ -308,24 +308,32 @@ def compute(ds: xr.Dataset, tolerance_m: float = DEFAULT_TOLERANCE_M) -> dict:
         all_pairs_summary, all_pairs_note = None, NO_REFERENCE_NOTE
     # Without a reference, eta_ref is no target: no entry measured against it.
     tracking = lambda v: float(v) if tracked else None
+    # Column-wise over the fleet and the edges (one pass each, not one per vehicle: a fleet of
+    # 10^5 vehicles has as many entries), then listed; the same numbers as entry by entry.
+    rms = np.sqrt(np.mean(err**2, axis=0))
+    peak_tau = np.max(np.abs(ds["tau"].values), axis=(0, 2))
     vehicles = {
         name: {
-            "rms_position_error_m": tracking(np.sqrt(np.mean(err[:, i] ** 2))),
-            "final_position_error_m": tracking(err[-1, i]),
-            "max_abs_tau": float(np.max(np.abs(ds["tau"].values[:, i]))),
-            "control_effort_N2s": float(effort[i]),
+            "rms_position_error_m": tracking(r),
+            "final_position_error_m": tracking(f),
+            "max_abs_tau": float(p),
+            "control_effort_N2s": float(e),
         }
-        for i, name in enumerate(names)
+        for name, r, f, p, e in zip(names, rms.tolist(), err[-1].tolist(), peak_tau.tolist(), np.asarray(effort).tolist())
     }
-    pairs = {}
-    for k, (i, j) in enumerate(edges):
-        derr = actual[:, k] - desired[:, k]
-        pairs[f"{names[i]}-{names[j]}"] = {
-            "desired_distance_m": float(desired[-1, k]),
-            "final_distance_m": float(actual[-1, k]),
-            "initial_distance_error_m": tracking(derr[0]),
-            "max_abs_distance_error_after_settling_m": tracking(np.max(np.abs(derr[after]))),
+    derr = actual - desired
+    worst_after = np.max(np.abs(derr[after]), axis=0) if len(edges) else np.zeros(0)
+    pairs = {
+        f"{names[i]}-{names[j]}": {
+            "desired_distance_m": d,
+            "final_distance_m": a,
+            "initial_distance_error_m": tracking(e0),
+            "max_abs_distance_error_after_settling_m": tracking(w),
         }
+        for (i, j), d, a, e0, w in zip(
+            edges, desired[-1].tolist(), actual[-1].tolist(), derr[0].tolist(), worst_after.tolist()
+        )
+    }
     out = {
         "scenario": str(ds.attrs.get("scenario_name", "")),
         "solver": str(ds.attrs.get("solver", "")),

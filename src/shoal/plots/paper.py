@@ -416,7 +416,8 @@ def _choose_pairs(ds, known, pair_a, pair_b):
     if pair_a is None or pair_b is None:
         from shoal.metrics import edge_pairs
 
-        edges = [e for e in edge_pairs(ds) if e[0] != e[1] and e[0] in known and e[1] in known]
+        members = set(known)  # a set: a fleet of 10^5 has as many edges
+        edges = [e for e in edge_pairs(ds) if e[0] != e[1] and e[0] in members and e[1] in members]
         if pair_a is None:
             pair_a = next((e for e in edges if not _same_pair(e, pair_b)), None)
         if pair_b is None:
