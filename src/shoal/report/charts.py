@@ -216,7 +216,7 @@ def comparison_payload(rows: list[list[str]], results: list, labels: list[str]) 
 def chart_page(*, title: str, meta: str, sections: str, payload: dict) -> str:
     """The HTML of a chart report: ``sections`` (HTML) above the figures; ``payload`` from a ``*_payload``."""
     import shoal
-    from shoal.report.page import _b64, _json_for_script, plotly_js
+    from shoal.report.page import _b64, _json_for_script, page_head, plotly_js
 
     version = getattr(shoal, "__version__", "unknown")
     e = html.escape
@@ -225,26 +225,7 @@ def chart_page(*, title: str, meta: str, sections: str, payload: dict) -> str:
     divs = "\n".join(f'<section class="figure"><div id="{f["id"]}" class="plot" data-figure="{e(f["title"])}"></div>'
                      "</section>" for f in payload["figures"])
     notes = payload["notes"] or ["None: every run and every logged sample is drawn."]
-    return f"""<!DOCTYPE html>
-<html lang="en">
-<head>
-<meta charset="utf-8">
-<meta name="viewport" content="width=device-width, initial-scale=1">
-<meta name="generator" content="Shoal {e(version)}">
-<title>Shoal report: {e(title)}</title>
-<style>
-body {{ font-family: system-ui, sans-serif; margin: 0 auto; max-width: 1200px; padding: 0 1em 3em; color: #222; }}
-h1 {{ margin-bottom: 0.2em; }}
-.meta {{ color: #555; margin-top: 0; }}
-.figure {{ margin: 1.5em 0; }}
-table {{ border-collapse: collapse; font-size: 0.9em; }}
-th, td {{ border-bottom: 1px solid #ddd; padding: 0.15em 0.8em; text-align: left; }}
-td {{ font-family: ui-monospace, monospace; text-align: right; }}
-pre {{ background: #f6f6f6; padding: 1em; overflow: auto; max-height: 40em; }}
-</style>
-</head>
-<body>
-<h1>Shoal report: {e(title)}</h1>
+    return page_head(title, version) + f"""
 <p class="meta" id="provenance">Shoal {e(version)} · {meta}</p>
 <h2>Decimation</h2>
 <ul id="decimation">{"".join(f"<li>{e(n)}</li>" for n in notes)}</ul>

@@ -98,6 +98,34 @@ def _date(run_date: _dt.datetime | None) -> str:
     return when.astimezone(_dt.UTC).strftime("%Y-%m-%d %H:%M:%S UTC")
 
 
+def page_head(title: str, version: str, extra_css: str = "") -> str:
+    """The start of every report page, up to and including its ``<h1>``: the document head with
+    the one style sheet (``extra_css`` added, written as in an f-string: ``{{`` for ``{``)."""
+    e = html.escape
+    css = extra_css.replace("{{", "{").replace("}}", "}")
+    return f"""<!DOCTYPE html>
+<html lang="en">
+<head>
+<meta charset="utf-8">
+<meta name="viewport" content="width=device-width, initial-scale=1">
+<meta name="generator" content="Shoal {e(version)}">
+<title>Shoal report: {e(title)}</title>
+<style>
+body {{ font-family: system-ui, sans-serif; margin: 0 auto; max-width: 1200px; padding: 0 1em 3em; color: #222; }}
+h1 {{ margin-bottom: 0.2em; }}
+.meta {{ color: #555; margin-top: 0; }}
+{css}
+.figure {{ margin: 1.5em 0; }}
+table {{ border-collapse: collapse; font-size: 0.9em; }}
+th, td {{ border-bottom: 1px solid #ddd; padding: 0.15em 0.8em; text-align: left; }}
+td {{ font-family: ui-monospace, monospace; text-align: right; }}
+pre {{ background: #f6f6f6; padding: 1em; overflow: auto; max-height: 40em; }}
+</style>
+</head>
+<body>
+<h1>Shoal report: {e(title)}</h1>"""
+
+
 def render_run(ds, metrics: dict, scenario_toml: str, *, run_date: _dt.datetime | None = None) -> str:
     """The report of a run as HTML text, from its Result, metrics and scenario text (see :mod:`shoal.report`).
 
@@ -123,27 +151,7 @@ def render_run(ds, metrics: dict, scenario_toml: str, *, run_date: _dt.datetime 
         for f in payload["figures"]
     )
     e = html.escape
-    return f"""<!DOCTYPE html>
-<html lang="en">
-<head>
-<meta charset="utf-8">
-<meta name="viewport" content="width=device-width, initial-scale=1">
-<meta name="generator" content="Shoal {e(version)}">
-<title>Shoal report: {e(name)}</title>
-<style>
-body {{ font-family: system-ui, sans-serif; margin: 0 auto; max-width: 1200px; padding: 0 1em 3em; color: #222; }}
-h1 {{ margin-bottom: 0.2em; }}
-.meta {{ color: #555; margin-top: 0; }}
-#view3d {{ height: 640px; }}
-.figure {{ margin: 1.5em 0; }}
-table {{ border-collapse: collapse; font-size: 0.9em; }}
-th, td {{ border-bottom: 1px solid #ddd; padding: 0.15em 0.8em; text-align: left; }}
-td {{ font-family: ui-monospace, monospace; text-align: right; }}
-pre {{ background: #f6f6f6; padding: 1em; overflow: auto; max-height: 40em; }}
-</style>
-</head>
-<body>
-<h1>Shoal report: {e(name)}</h1>
+    return page_head(name, version, extra_css="#view3d {{ height: 640px; }}") + f"""
 <p class="meta">{e(description)}</p>
 <p class="meta" id="provenance">Shoal {e(version)} · run of {e(date)} · {len(payload["names"])} vehicles ·
 {payload["samples"]} logged samples</p>
