@@ -38,7 +38,9 @@ Two keys that both move one derived number (``model.mass`` and
 respect to ``value`` is the derivative of the run with respect to that scenario key, through RK4
 (a ``lax.scan`` whose log intervals are checkpointed: the backward pass keeps one state per log
 sample and recomputes the steps in between) or through diffrax's adaptive solvers (their
-recursive-checkpoint adjoint). :meth:`Simulation.gradient` does it for a list of keys.
+recursive-checkpoint adjoint, with the step sequence held). :meth:`Simulation.gradient` does it for
+a list of keys. What each is the derivative of, and how a key's value is mapped onto the run's
+numbers: docs/derivations.md, "What a gradient through a run is the derivative of".
 """
 
 from __future__ import annotations
