@@ -105,3 +105,22 @@ def test_keys_that_cannot_be_replaced_say_why(paper):
         p.replace({"model.mass": [95.0, 110.0, 120.0, 30.0], "controller.initial_estimate_scale": 0.4})
     with pytest.raises(ParameterError, match="compile.. takes a Scenario"):
         shoal.compile(3.0)
+
+
+@pytest.mark.slow
+def test_the_readmes_example_runs_and_says_what_it_shows():
+    """The README's shoal.compile example, run as written: its comments hold (K_D read back, a
+    Dataset, a number per gain, a gradient per key with NaN only at a level vehicle's roll and pitch)."""
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
+    start = readme.index("```python\nimport jax, jax.numpy as jnp, shoal\n\nsim = shoal.compile(")
+    code = readme[start + len("```python\n") : readme.index("```\n", start + 10)]
+    scope: dict = {}
+    exec(compile(code, "README.md", "exec"), scope)  # noqa: S102  (the README's own example)
+    np.testing.assert_array_equal(np.asarray(scope["p"]["controller.K_D"]), [10.0, 20.0, 50.0, 10.0])
+    assert scope["ds"]["eta"].shape[1] == 3 and np.asarray(scope["rms"]).shape == (2,)
+    assert float(scope["rms"][0]) != float(scope["rms"][1])
+    grads = {k: np.asarray(v) for k, v in scope["grads"].items()}
+    assert grads["controller.Lambda"].shape == (4,) and np.all(np.isfinite(grads["controller.Lambda"]))
+    assert np.isnan(grads["vehicles.0.eta0"][3:5]).all() and np.isfinite(grads["vehicles.0.eta0"][[0, 1, 2, 5]]).all()
