@@ -464,9 +464,7 @@ def _concrete(tree):
 def _like(flat: np.ndarray, like):
     """``flat`` in the shape (and Python types) of the document's value ``like``."""
     arr = np.asarray(flat, dtype=float).reshape(np.shape(like))
-    if isinstance(like, int | float):
-        return float(arr) if isinstance(like, float) else float(arr)
-    return arr.tolist()
+    return float(arr) if isinstance(like, int | float) else arr.tolist()  # (whole numbers never get here)
 
 
 def _numeric_keys(doc, prefix: str = "") -> list[str]:
